@@ -1,0 +1,165 @@
+"""The ``anc`` command: each stage a subcommand, each a few lines over the library (SPEC §10).
+
+Exit status: 0 success, 1 a failed run (for example a bar not met), 2 bad input (an artefact
+problem or an impossible option), 130 interrupted. Errors are one line on stderr, no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from typer.core import TyperGroup
+
+from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artefact kinds)
+from anc_cli.artefacts import ArtefactError, check_inputs, describe, read_artefact
+from anc_cli.cli_render import render_info
+
+
+class CliError(Exception):
+    """Bad input found by a command (not an artefact): one line, exit 2."""
+
+
+class AncGroup(TyperGroup):
+    """Maps every expected failure to one line on stderr and an exit status."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        code = self._run(args, prog_name or "anc", complete_var, extra)
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+    def _run(self, args, prog_name, complete_var, extra) -> int:
+        try:
+            result = super().main(args=args, prog_name=prog_name, complete_var=complete_var,
+                                  standalone_mode=False, **extra)
+        except typer.Exit as stop:
+            return stop.exit_code
+        except _usage_error() as err:
+            if _is_no_args_help(err):  # the help was printed when the error was made
+                return 0
+            return _fail(f"{_command_name(err)}{err.format_message()}")
+        except (ArtefactError, CliError) as err:
+            return _fail(str(err))
+        except (KeyboardInterrupt, typer.Abort):
+            return _fail("interrupted", 130)
+        return result if isinstance(result, int) else 0
+
+
+def _usage_error() -> type[Exception]:
+    from typer._click.exceptions import ClickException
+
+    return ClickException
+
+
+def _is_no_args_help(err: Exception) -> bool:
+    from typer._click.exceptions import NoArgsIsHelpError
+
+    return isinstance(err, NoArgsIsHelpError)
+
+
+def _command_name(err: Any) -> str:
+    ctx = getattr(err, "ctx", None)
+    return f"{ctx.command_path}: " if ctx is not None and ctx.command_path != "anc" else ""
+
+
+def _fail(message: str, code: int = 2) -> int:
+    typer.echo(f"anc: error: {' '.join(message.split())}", err=True)
+    return code
+
+
+app = typer.Typer(
+    cls=AncGroup,
+    name="anc",
+    help="Reproduce and extend O. Chang's coconut-dance robot: an autonomous neural controller "
+    "(n-flops, timing, wave, position and presence nets) evolved against a human trace.",
+    epilog="Pipeline: anc pretrain all -> anc evolve -> anc replay -> anc report. "
+    "Every stage reads and writes HDF5 artefacts; 'anc info FILE' says what one holds.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# ------------------------------------------------------------------------- shared options
+JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object to stdout.")]
+QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress, no summary.")]
+SeedOption = Annotated[int, typer.Option("--seed", min=0, help="Seed of every random draw.")]
+STAGE_STUB = {"allow_extra_args": True, "ignore_unknown_options": True}
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"anc {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def root(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """Reproduce and extend O. Chang's coconut-dance robot."""
+
+
+def _not_yet(stage: str, issue: int) -> None:
+    typer.echo(f"anc {stage}: not implemented yet (arrives with issue #{issue})", err=True)
+    raise typer.Exit(1)
+
+
+@app.command(context_settings=STAGE_STUB, epilog="Example: anc pretrain all --seed 0")
+def pretrain() -> None:
+    """Train the timing, wave, position and presence nets -> artefacts/<net>.h5."""
+    _not_yet("pretrain", 4)
+
+
+@app.command(context_settings=STAGE_STUB,
+             epilog="Example: anc record --bot low --seed 1 --out traces/low.h5")
+def record() -> None:
+    """Record a human (or scripted bot) trace -> traces/<name>.h5."""
+    _not_yet("record", 3)
+
+
+@app.command(context_settings=STAGE_STUB,
+             epilog="Example: anc evolve --trace traces/low.h5 --out artefacts/evolved-low.h5")
+def evolve() -> None:
+    """Evolve the controller's 192 genes against a trace -> artefacts/evolved-<name>.h5."""
+    _not_yet("evolve", 5)
+
+
+@app.command(context_settings=STAGE_STUB,
+             epilog="Example: anc replay artefacts/evolved-low.h5 --trace traces/low.h5")
+def replay() -> None:
+    """Re-simulate a chromosome (or a baseline) on a trace -> a trajectory artefact."""
+    _not_yet("replay", 3)
+
+
+@app.command(context_settings=STAGE_STUB, epilog="Example: anc report artefacts/")
+def report() -> None:
+    """Turn a folder of artefacts into report.md, index.html and figures."""
+    _not_yet("report", 6)
+
+
+@app.command(epilog="Examples: anc info artefacts/timing.h5 ; anc info traces/low.h5 --json")
+def info(
+    file: Annotated[Path, typer.Argument(help="An anc artefact (.h5).")],
+    as_json: JsonOption = False,
+) -> None:
+    """Say what an artefact is: kind, schema, provenance, config, datasets, headline figures."""
+    artefact = read_artefact(file)
+    description = describe(artefact)
+    description["inputs"] = [dict(ref.to_dict(), status=status)
+                             for ref, status in check_inputs(artefact)]
+    if as_json:
+        typer.echo(json.dumps(description, indent=2, sort_keys=True))
+    else:
+        render_info(description)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()

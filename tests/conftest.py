@@ -1,0 +1,52 @@
+"""Shared fixtures: small artefacts of every kind, and the CLI runner."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from anc_cli import kinds  # noqa: F401  (registers the kinds)
+from anc_cli.artefacts import write_artefact
+
+SAMPLE_DATASETS = {
+    "weights": {"net/W0": np.eye(3), "net/b0": np.zeros(3), "train/loss": np.linspace(1, 0, 5)},
+    "trace": {"actions/move": np.zeros(10, np.int8), "actions/bend": np.ones(10, np.int8)},
+    "evolution": {
+        "best": np.arange(192, dtype=float),
+        "history/evaluation": np.array([0, 3, 7]),
+        "history/fitness": np.array([0.0, 0.1, 0.2]),
+    },
+    "trajectory": {"ball/position": np.zeros((4, 2)), "ball/velocity": np.zeros((4, 2))},
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Long end-to-end tests run only with ANC_LONG=1 (``make test-long``)."""
+    if os.environ.get("ANC_LONG") == "1":
+        return
+    skip = pytest.mark.skip(reason="long test: run with ANC_LONG=1 (make test-long)")
+    for item in items:
+        if "long" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture
+def make_artefact(tmp_path: Path):
+    """Write a small valid artefact of a kind; returns its path."""
+
+    def make(kind: str, name: str | None = None, **kwargs) -> Path:
+        path = tmp_path / (name or f"{kind}.h5")
+        options = {"config": {"n_joints": 16}, "seed": 7, "summary": {"figure": 1.5}}
+        options.update(kwargs)
+        return write_artefact(path, kind, SAMPLE_DATASETS[kind], **options)
+
+    return make
+
+
+@pytest.fixture
+def runner() -> CliRunner:
+    return CliRunner()
