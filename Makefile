@@ -9,10 +9,22 @@ STAMP  := $(VENV)/.installed
 SEED   ?= 0
 ART    := artefacts
 
-.PHONY: install test test-long all bench clean
+BASELINE_REPLAYS := $(foreach t,low high,$(foreach b,straight wave,$(ART)/replay-$(t)-$(b).h5))
 
-all: install
-	@echo "pipeline: nothing to run yet (the stages arrive with later issues)"
+.PHONY: install test test-long all bench clean traces
+
+all: install $(BASELINE_REPLAYS)
+
+# the shipped human traces (committed; `make traces` remakes them from the bots)
+traces: install
+	$(ANC) record --bot low --seed 1 --seconds 40 --out traces/low.h5
+	$(ANC) record --bot high --seed 1 --seconds 40 --out traces/high.h5
+
+$(ART)/replay-%-straight.h5: traces/%.h5 $(STAMP)
+	$(ANC) replay --trace $< --baseline straight --out $@
+
+$(ART)/replay-%-wave.h5: traces/%.h5 $(STAMP)
+	$(ANC) replay --trace $< --baseline wave --out $@
 
 install: $(STAMP)
 

@@ -182,6 +182,7 @@ def write_artefact(
             for name, value in datasets.items():
                 fh.create_dataset(name, data=_as_array(value), track_times=False)
         _fsync(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -211,6 +212,12 @@ def _as_array(value: Any) -> np.ndarray:
     if array.dtype.kind == "U":
         return array.astype(h5py.string_dtype())
     return array
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _fsync(path: Path) -> None:

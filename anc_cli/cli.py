@@ -16,8 +16,14 @@ import typer
 from typer.core import TyperGroup
 
 from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artefact kinds)
-from anc_cli.artefacts import ArtefactError, check_inputs, describe, read_artefact
-from anc_cli.cli_render import render_info
+from anc_cli.artefacts import ArtefactError, check_inputs, describe, input_ref, read_artefact
+from anc_cli.baselines import BASELINES, make_baseline
+from anc_cli.bots import BOTS, record_bot
+from anc_cli.cli_render import render_info, render_summary
+from anc_cli.config import WorldConfig
+from anc_cli.replay import TrajectoryRecorder, write_trajectory
+from anc_cli.replay import replay as run_replay
+from anc_cli.traces import read_trace, write_trace
 
 
 class CliError(Exception):
@@ -106,6 +112,14 @@ def root(
     """Reproduce and extend O. Chang's coconut-dance robot."""
 
 
+def _report(summary: dict[str, Any], as_json: bool, quiet: bool) -> None:
+    """A command's result: one JSON object with --json, else a table unless --quiet."""
+    if as_json:
+        typer.echo(json.dumps(summary, sort_keys=True))
+    elif not quiet:
+        render_summary(summary)
+
+
 def _not_yet(stage: str, issue: int) -> None:
     typer.echo(f"anc {stage}: not implemented yet (arrives with issue #{issue})", err=True)
     raise typer.Exit(1)
@@ -117,11 +131,26 @@ def pretrain() -> None:
     _not_yet("pretrain", 4)
 
 
-@app.command(context_settings=STAGE_STUB,
-             epilog="Example: anc record --bot low --seed 1 --out traces/low.h5")
-def record() -> None:
+@app.command(epilog="Examples: anc record --bot low --seed 1 --out traces/low.h5 ; "
+             "anc record --bot high --seconds 40 --out traces/high.h5 --json")
+def record(
+    out: Annotated[Path, typer.Option("--out", help="Trace artefact to write.")],
+    bot: Annotated[str | None, typer.Option("--bot", help="Scripted human: low or high.")] = None,
+    seconds: Annotated[float, typer.Option("--seconds", min=1.0, help="Trace length, s.")] = 40.0,
+    seed: SeedOption = 0,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
     """Record a human (or scripted bot) trace -> traces/<name>.h5."""
-    _not_yet("record", 3)
+    if bot is None:
+        _not_yet("record (interactive; use --bot low|high)", 7)
+    if bot not in BOTS:
+        raise CliError(f"--bot must be one of {', '.join(BOTS)}, got '{bot}'")
+    trace, result = record_bot(bot, WorldConfig(), seed, seconds)
+    write_trace(out, trace, seed)
+    summary = {"out": str(out), "producer": trace.producer, "ticks": trace.ticks,
+               "release_tick": trace.release_tick, "bot_game": result.summary()}
+    _report(summary, as_json, quiet)
 
 
 @app.command(context_settings=STAGE_STUB,
@@ -131,11 +160,29 @@ def evolve() -> None:
     _not_yet("evolve", 5)
 
 
-@app.command(context_settings=STAGE_STUB,
-             epilog="Example: anc replay artefacts/evolved-low.h5 --trace traces/low.h5")
-def replay() -> None:
-    """Re-simulate a chromosome (or a baseline) on a trace -> a trajectory artefact."""
-    _not_yet("replay", 3)
+@app.command(epilog="Examples: anc replay --trace traces/low.h5 --baseline wave "
+             "--out artefacts/replay-low-wave.h5 ; anc replay --trace traces/high.h5 --json")
+def replay(
+    trace_path: Annotated[Path, typer.Option("--trace", help="Trace artefact to replay.")],
+    baseline: Annotated[str, typer.Option("--baseline",
+                                          help="Reference controller: straight or wave.")]
+    = "straight",
+    out: Annotated[Path | None, typer.Option("--out", help="Trajectory artefact to write.")]
+    = None,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Re-simulate a trace with a controller -> a trajectory artefact, and say how it went."""
+    if baseline not in BASELINES:
+        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{baseline}'")
+    trace = read_trace(trace_path)
+    controller = make_baseline(baseline, trace.world)
+    recorder = TrajectoryRecorder() if out is not None else None
+    result = run_replay(trace, controller, recorder)
+    if out is not None:
+        write_trajectory(out, recorder, result, trace, baseline, seed=0,
+                         inputs=[input_ref(trace_path)])
+    _report(dict(result.summary(), controller=baseline, trace=str(trace_path)), as_json, quiet)
 
 
 @app.command(context_settings=STAGE_STUB, epilog="Example: anc report artefacts/")

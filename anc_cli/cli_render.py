@@ -32,6 +32,17 @@ def render_info(description: dict[str, Any]) -> None:
     stdout.print("[bold]config[/bold] " + json.dumps(d["config"], sort_keys=True))
 
 
+def render_summary(summary: dict[str, Any]) -> None:
+    """A command's result as a two-column table."""
+    flat = {}
+    for key, value in summary.items():
+        if isinstance(value, dict):
+            flat.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            flat[key] = value
+    stdout.print(_key_values("result", flat))
+
+
 def _key_values(title: str, values: dict[str, Any]) -> Table:
     table = Table(title=title, title_justify="left", show_header=False)
     table.add_column("key", style="bold")

@@ -1,0 +1,71 @@
+"""Replaying a trace with a controller and recording every tick (SPEC §8).
+
+The trajectory artefact holds, per tick t (T ticks): ``time`` (T,) s; ``ball/position`` and
+``ball/velocity`` (T, 2); ``robot/poses`` (T, n, 3) and ``wall/poses`` (T, m, 3) as x, y (m) and
+angle (rad); ``robot/sensors`` (T, 3n); ``robot/outputs`` (T, n) muscle commands u;
+``robot/joint_angles`` (T, n) measured, rad; ``wall/state`` (T, 5): base x, foot x, groove
+compression (m), bulge centre (joints), bulge size; ``human/move`` and ``human/bend`` (T,).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from anc_cli.artefacts import InputRef, write_artefact
+from anc_cli.baselines import Controller
+from anc_cli.episode import EpisodeResult, run_episode
+from anc_cli.kinds import TRAJECTORY
+from anc_cli.traces import Trace, TracePlayer
+from anc_cli.world.human import HumanAction
+from anc_cli.world.world import World
+
+
+class TrajectoryRecorder:
+    """Collects one row per tick of everything the trajectory artefact holds."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list] = {name: [] for name in (
+            "time", "ball/position", "ball/velocity", "robot/poses", "wall/poses",
+            "robot/sensors", "robot/outputs", "robot/joint_angles", "wall/state",
+            "human/move", "human/bend")}
+
+    def __call__(self, world: World, outputs: np.ndarray, action: HumanAction) -> None:
+        row = self.rows
+        row["time"].append(world.time)
+        row["ball/position"].append(world.ball_position())
+        row["ball/velocity"].append(world.ball_velocity())
+        row["robot/poses"].append(world.robot_poses())
+        row["wall/poses"].append(world.wall_poses())
+        row["robot/sensors"].append(world.sensors())
+        row["robot/outputs"].append(np.array(outputs, dtype=float))
+        row["robot/joint_angles"].append(world.joint_angles())
+        row["wall/state"].append(list(world.wall_state().values()))
+        row["human/move"].append(action.move)
+        row["human/bend"].append(action.bend)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        arrays = {name: np.array(values) for name, values in self.rows.items()}
+        arrays["human/move"] = arrays["human/move"].astype(np.int8)
+        arrays["human/bend"] = arrays["human/bend"].astype(np.int8)
+        return arrays
+
+
+def replay(trace: Trace, controller: Controller,
+           recorder: TrajectoryRecorder | None = None) -> EpisodeResult:
+    """Play ``trace`` with ``controller`` in the trace's world from t = 0 until it ends."""
+    world = World(trace.world, trace.ball_start)
+    return run_episode(world, TracePlayer(trace), controller, trace.ticks, on_tick=recorder)
+
+
+def write_trajectory(path: os.PathLike | str, recorder: TrajectoryRecorder,
+                     result: EpisodeResult, trace: Trace, controller_name: str, seed: int,
+                     inputs: list[InputRef], extra_config: dict | None = None) -> Path:
+    """Write a ``trajectory`` artefact of a replay."""
+    config = {"world": trace.world.to_dict(), "controller": controller_name,
+              **(extra_config or {})}
+    return write_artefact(path, TRAJECTORY.kind, recorder.arrays(), config=config, seed=seed,
+                          inputs=inputs, meta={"controller": controller_name},
+                          summary=result.summary())

@@ -1,0 +1,168 @@
+"""Building the robot universe in pymunk: arena, chains (robot and human wall), foot, ball.
+
+Coordinates: x to the right, y up, metres. The robot stands at x = 0 and faces +x; the human's
+wall stands to its right and faces -x. Joint angle convention (both chains): a positive angle
+bends the segment above the joint toward the partner.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+
+from anc_cli.config import WorldConfig
+
+FLOOR, SIDES, ROBOT, WALL, BALL = (1 << k for k in range(5))
+EVERYTHING = 0xFFFFFFFF
+ROBOT_GROUP, WALL_GROUP = 1, 2
+
+
+@dataclass
+class Chain:
+    """A stack of capsule segments joined by pivots, each joint with a gear-joint muscle.
+
+    ``facing`` is +1 when the chain's partner is to its right (+x), -1 when to its left.
+    ``base`` is the body joint 0 hangs on (the static floor body, or the wall's foot).
+    """
+
+    base: pymunk.Body
+    segments: list[pymunk.Body]
+    pivots: list[pymunk.PivotJoint]
+    muscles: list[pymunk.GearJoint]
+    facing: int
+
+    def set_targets(self, targets_rad: np.ndarray) -> None:
+        """Drive each joint toward its target relative angle (radians, positive toward partner)."""
+        sign = -self.facing
+        for muscle, target in zip(self.muscles, targets_rad, strict=True):
+            muscle.phase = sign * float(target)
+
+    def joint_angles(self) -> np.ndarray:
+        """Measured relative joint angles, radians, shape (n,), positive toward the partner."""
+        lower = [self.base, *self.segments[:-1]]
+        return np.array([-self.facing * (b.angle - a.angle)
+                         for a, b in zip(lower, self.segments, strict=True)])
+
+    def poses(self) -> np.ndarray:
+        """Segment centre x, y (m) and angle (rad), shape (n, 3)."""
+        return np.array([(b.position.x, b.position.y, b.angle) for b in self.segments])
+
+    def joint_separation(self) -> float:
+        """Largest distance between the two anchors of any pivot, m."""
+        return max((p.a.local_to_world(p.anchor_a) - p.b.local_to_world(p.anchor_b)).length
+                   for p in self.pivots)
+
+
+def new_space(cfg: WorldConfig) -> pymunk.Space:
+    """An empty space with the solver settings of ``cfg``."""
+    space = pymunk.Space()
+    space.gravity = (0.0, -cfg.gravity)
+    space.iterations = cfg.iterations
+    space.collision_slop = cfg.collision_slop
+    return space
+
+
+def add_arena(space: pymunk.Space, cfg: WorldConfig) -> None:
+    """Floor at y = 0, two side walls and a ceiling, all static."""
+    body, left, right, top = space.static_body, cfg.arena_left, cfg.arena_right, cfg.arena_height
+    pieces = [((left, -0.01), (right, -0.01), FLOOR), ((left, 0.0), (left, top), SIDES),
+              ((right, 0.0), (right, top), SIDES), ((left, top), (right, top), SIDES)]
+    for a, b, category in pieces:
+        shape = pymunk.Segment(body, a, b, 0.01)
+        shape.friction = cfg.chain_friction
+        shape.filter = pymunk.ShapeFilter(categories=category)
+        space.add(shape)
+
+
+def muscle_torque_limits(cfg: WorldConfig, n: int) -> np.ndarray:
+    """Max torque per joint, N m, shape (n,): scale * sum_b m g (n - max(i, b))^2 h / 2.
+
+    The static gravity load of the chain above joint i, summed over every bend point b, so the
+    base joint holds the whole body and the top one only its own segment.
+    """
+    index = np.arange(n)
+    load = (n - np.maximum.outer(index, index)) ** 2
+    unit = cfg.segment_mass * cfg.gravity * cfg.segment_length / 2.0
+    return cfg.muscle_torque_scale * unit * load.sum(axis=1)
+
+
+def add_chain(space: pymunk.Space, cfg: WorldConfig, base: pymunk.Body, x: float, n: int,
+              facing: int, category: int, group: int) -> Chain:
+    """Stack ``n`` segments upward from the point (x, 0), joint 0 hanging on ``base``."""
+    h, radius = cfg.segment_length, cfg.segment_width / 2.0
+    half = h / 2.0  # capsule axis from joint to joint: neighbours' round ends overlap smoothly
+    moment = pymunk.moment_for_segment(cfg.segment_mass, (0, -half), (0, half), radius)
+    limits = muscle_torque_limits(cfg, n)
+    segments, pivots, muscles = [], [], []
+    below = base
+    for i in range(n):
+        body = pymunk.Body(cfg.segment_mass, moment * cfg.armature)
+        body.position = (x, (i + 0.5) * h)
+        shape = pymunk.Segment(body, (0, -half), (0, half), radius)
+        shape.friction = cfg.chain_friction
+        mask = EVERYTHING ^ FLOOR if i == 0 else EVERYTHING
+        shape.filter = pymunk.ShapeFilter(group=group, categories=category, mask=mask)
+        pivot = pymunk.PivotJoint(below, body, (x, i * h))
+        pivot.collide_bodies = False
+        muscle = pymunk.GearJoint(below, body, 0.0, 1.0)
+        muscle.max_force = float(limits[i])
+        muscle.error_bias = cfg.muscle_error_bias
+        muscle.collide_bodies = False
+        space.add(body, shape, pivot, muscle)
+        segments.append(body)
+        pivots.append(pivot)
+        muscles.append(muscle)
+        below = body
+    return Chain(base=base, segments=segments, pivots=pivots, muscles=muscles, facing=facing)
+
+
+def add_robot(space: pymunk.Space, cfg: WorldConfig) -> Chain:
+    """The worm robot: ``cfg.n_joints`` segments on a floor pivot at x = 0, facing +x."""
+    return add_chain(space, cfg, space.static_body, 0.0, cfg.n_joints, +1, ROBOT, ROBOT_GROUP)
+
+
+@dataclass
+class Foot:
+    """The wall's foot: a kinematic base sliding on the floor and a foot in a groove on it."""
+
+    base: pymunk.Body
+    foot: pymunk.Body
+
+    def compression(self, cfg: WorldConfig) -> float:
+        """How far the foot has been pushed back from its groove's inner end, m (0 ... groove)."""
+        return self.foot.position.x - (self.base.position.x - cfg.groove_length / 2.0)
+
+
+def add_wall(space: pymunk.Space, cfg: WorldConfig) -> tuple[Chain, Foot]:
+    """The human's flexible wall on its foot, at ``cfg.wall_start_x``, facing -x."""
+    base = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    base.position = (cfg.wall_start_x, 0.0)
+    foot = pymunk.Body(cfg.foot_mass, math.inf)
+    groove = cfg.groove_length / 2.0
+    foot.position = (cfg.wall_start_x - groove, 0.0)
+    slide = pymunk.GrooveJoint(base, foot, (-groove, 0.0), (groove, 0.0), (0.0, 0.0))
+    space.add(base, foot, slide)
+    chain = add_chain(space, cfg, foot, foot.position.x, cfg.wall_joints, -1, WALL, WALL_GROUP)
+    return chain, Foot(base=base, foot=foot)
+
+
+def add_ball(space: pymunk.Space, cfg: WorldConfig, x: float, y: float) -> pymunk.Body:
+    """The coconut: a dynamic circle at (x, y)."""
+    moment = pymunk.moment_for_circle(cfg.ball_mass, 0.0, cfg.ball_radius)
+    ball = pymunk.Body(cfg.ball_mass, moment)
+    ball.position = (x, y)
+    shape = pymunk.Circle(ball, cfg.ball_radius)
+    shape.friction = cfg.ball_friction
+    shape.filter = pymunk.ShapeFilter(categories=BALL)
+    space.add(ball, shape)
+    return ball
+
+
+def hold(space: pymunk.Space, ball: pymunk.Body) -> pymunk.PivotJoint:
+    """Pin the ball where it is until released (remove the returned joint to release it)."""
+    pin = pymunk.PivotJoint(space.static_body, ball, tuple(ball.position))
+    space.add(pin)
+    return pin
