@@ -1,0 +1,159 @@
+"""Physical checks of the robot universe, each measured in the real pymunk world."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from anc_cli.config import WorldConfig
+from anc_cli.waveform import bump, wave_table
+from anc_cli.world.human import HumanAction
+from anc_cli.world.world import World
+
+CFG = WorldConfig()
+AWAY = (1.2, 3.0)  # a pinned ball far from both bodies
+ALPHA = math.radians(CFG.alpha_deg)
+
+
+def straight(cfg=CFG):
+    return np.full(cfg.n_joints, 0.5)
+
+
+def top_xy(world):
+    return world.robot_poses()[-1, :2]
+
+
+def test_robot_stands_upright_for_a_minute():
+    world = World(CFG, AWAY)
+    start = top_xy(world)
+    drift = max(np.linalg.norm(top_xy(world) - start) for _ in range(3600)
+                if world.step(straight()) is None)
+    assert drift < 0.02
+
+
+def test_robot_recovers_from_a_push_within_3_s():
+    world = World(CFG, AWAY)
+    start = top_xy(world)
+    world.robot.segments[-1].apply_impulse_at_local_point((1.0, 0.0))
+    deviations = []
+    for _ in range(180):
+        world.step(straight())
+        deviations.append(np.linalg.norm(top_xy(world) - start))
+    assert max(deviations) > 0.02  # the push did move the top
+    assert deviations[-1] < 0.005  # ... and 3 s later it stands again
+
+
+def test_muscles_track_steps_of_two_alpha():
+    """Zig-zag joint targets flipped between +alpha and -alpha: error after 1 s and 2 s."""
+    world = World(CFG, AWAY)
+    zigzag = np.resize([1.0, -1.0], CFG.n_joints)
+    errors = {}
+    for tick in range(240):
+        sign = 1.0 if tick < 120 else -1.0
+        world.step(0.5 + 0.5 * sign * zigzag)
+        if tick in (179, 239):
+            errors[tick] = np.degrees(np.abs(world.joint_angles() - sign * ALPHA * zigzag)).max()
+    assert errors[179] < 2.0
+    assert errors[239] < 0.2
+
+
+def test_muscles_follow_the_travelling_wave():
+    world = World(CFG, AWAY)
+    table = wave_table(CFG.n_joints, CFG.wave_joints)
+    commanded, measured = [], []
+    for tick in range(2 * CFG.n_joints * 30):
+        outputs = table[tick // 30 % CFG.n_joints]
+        world.step(outputs)
+        commanded.append(ALPHA * (2 * outputs - 1))
+        measured.append(world.joint_angles())
+    error = np.degrees(np.abs(np.array(commanded) - np.array(measured)))
+    assert error.mean() < 4.0  # measured 2.8 degrees (lag ~0.33 s at each wave step)
+
+
+def test_free_ball_falls_with_g():
+    world = World(CFG, AWAY)
+    world.release()
+    heights = []
+    for _ in range(30):
+        world.step(straight())
+        heights.append(world.ball_position()[1])
+    t = np.arange(1, 31) * CFG.control_dt
+    g = -2.0 * np.polyfit(t, heights, 2)[0]
+    assert g == pytest.approx(CFG.gravity, rel=0.01)
+
+
+def test_random_commands_for_ten_minutes_stay_sound():
+    rng = np.random.default_rng(5)
+    world = World(CFG)
+    world.release()
+    left, right, top = CFG.arena_left, CFG.arena_right, CFG.arena_height
+    worst_separation = 0.0
+    for tick in range(10 * 60 * 60):
+        if tick % 30 == 0:
+            outputs = rng.uniform(0.0, 1.0, CFG.n_joints)
+            action = HumanAction(int(rng.integers(-1, 2)), int(rng.integers(-1, 2)))
+        world.step(outputs, action)
+        if tick % 10 == 0:
+            bodies = np.vstack([world.robot_poses()[:, :2], world.wall_poses()[:, :2],
+                                world.ball_position()[None, :]])
+            assert np.isfinite(bodies).all()
+            assert (bodies[:, 0] > left).all() and (bodies[:, 0] < right).all()
+            assert (bodies[:, 1] > -0.05).all() and (bodies[:, 1] < top).all()
+            worst_separation = max(worst_separation, world.joint_separation())
+    assert worst_separation < 0.001
+
+
+def test_sensors_read_zero_with_the_ball_away():
+    world = World(CFG, AWAY)
+    world.step(straight())
+    assert world.sensors().shape == (CFG.n_sensors,)
+    assert not world.sensors().any()
+
+
+@pytest.mark.parametrize("height", [0.33, 0.9, 1.41])
+def test_sensors_at_contact_are_local_and_ordered_bottom_to_top(height):
+    x = CFG.segment_width / 2 + CFG.ball_radius  # touching the straight robot's face
+    world = World(CFG, (x, height))
+    readings = world.sensors()
+    points = world.sensor_points()
+    assert np.all(np.diff(points[:, 1]) > 0)  # bottom to top
+    nearest = int(np.argmin(np.abs(points[:, 1] - height)))
+    assert readings[nearest] >= 0.9
+    gap = np.hypot(points[:, 0] - x, points[:, 1] - height) - CFG.ball_radius
+    assert (readings[gap > CFG.sensor_range] == 0).all()
+    assert (readings[gap <= 0.5 * CFG.sensor_range] > 0).all()
+
+
+@pytest.mark.parametrize("n", [3, 8])
+def test_other_body_lengths_stand(n):
+    cfg = WorldConfig(n_joints=n)
+    world = World(cfg, AWAY)
+    for _ in range(300):
+        world.step(straight(cfg))
+    assert world.sensors().shape == (3 * n,)
+    assert world.robot_top() == pytest.approx(n * cfg.segment_length, abs=0.005)
+
+
+def test_bump_targets_sum_to_zero_so_the_chain_above_stands_straight():
+    for center in np.linspace(3.5, CFG.n_joints - CFG.wave_joints / 2 - 0.5, 23):  # wholly on
+        targets = bump(CFG.n_joints, center, CFG.wave_joints)
+        assert np.abs(targets).max() <= 1.0
+        assert abs(targets.sum()) < 1e-12
+
+
+def test_ball_is_held_until_released():
+    world = World(CFG, AWAY)
+    for _ in range(60):
+        world.step(straight())
+    assert world.ball_position() == pytest.approx(AWAY)
+    assert not world.released and world.outcome is None
+
+
+def test_dropped_ball_loses():
+    world = World(CFG, (0.8, 0.5))
+    world.release()
+    while world.outcome is None and world.tick < 120:
+        world.step(straight())
+    assert world.lost
