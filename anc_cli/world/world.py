@@ -74,9 +74,10 @@ class World:
         self.bulge.advance(action.bend, self.cfg)
         self.wall.set_targets(self._alpha * self.bulge.targets(self.cfg))
         base, foot = self.foot.base, self.foot.foot
-        base.velocity = (base_velocity(action.move, base.position.x, self.cfg), 0.0)
+        base_vx = base_velocity(action.move, base.position.x, self.cfg)
+        base.velocity = (base_vx, 0.0)
         for _ in range(self.cfg.substeps):
-            foot.force = (foot_force(foot.velocity.x, base.velocity.x, self.cfg), 0.0)
+            foot.force = (foot_force(foot.velocity.x, base_vx, self.cfg), 0.0)
             self.space.step(self._dt)
         self.tick += 1
         if self.released and self.outcome is None:
