@@ -13,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from anc_cli.baselines import Controller, Straight
 from anc_cli.config import WorldConfig
+from anc_cli.episode import EpisodeResult, run_episode
+from anc_cli.traces import Trace
 from anc_cli.world.human import IDLE, HumanAction
 from anc_cli.world.world import World, default_ball_start
 
@@ -86,16 +89,12 @@ BOTS = {"low": LowBot, "high": HighBot}
 
 
 def record_bot(name: str, cfg: WorldConfig, seed: int, seconds: float,
-               controller=None):
+               controller: Controller | None = None) -> tuple[Trace, EpisodeResult]:
     """Let bot ``name`` play for ``seconds`` beside ``controller`` (default: straight).
 
     Returns the trace of the keys it pressed and how its own game went. The game is played to
     the end of the time, whatever happens, so the trace has its full length.
     """
-    from anc_cli.baselines import Straight
-    from anc_cli.episode import run_episode
-    from anc_cli.traces import Trace
-
     bot = BOTS[name](cfg, np.random.default_rng(seed))
     world = World(cfg, bot.ball_start())
     ticks = int(round(seconds / cfg.control_dt))

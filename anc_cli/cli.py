@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+from typer._click.exceptions import ClickException, NoArgsIsHelpError
 from typer.core import TyperGroup
 
 from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artefact kinds)
@@ -46,8 +47,8 @@ class AncGroup(TyperGroup):
                                   standalone_mode=False, **extra)
         except typer.Exit as stop:
             return stop.exit_code
-        except _usage_error() as err:
-            if _is_no_args_help(err):  # the help was printed when the error was made
+        except ClickException as err:
+            if isinstance(err, NoArgsIsHelpError):  # the help was printed when the error was made
                 return 0
             return _fail(f"{_command_name(err)}{err.format_message()}")
         except (ArtefactError, CliError) as err:
@@ -55,18 +56,6 @@ class AncGroup(TyperGroup):
         except (KeyboardInterrupt, typer.Abort):
             return _fail("interrupted", 130)
         return result if isinstance(result, int) else 0
-
-
-def _usage_error() -> type[Exception]:
-    from typer._click.exceptions import ClickException
-
-    return ClickException
-
-
-def _is_no_args_help(err: Exception) -> bool:
-    from typer._click.exceptions import NoArgsIsHelpError
-
-    return isinstance(err, NoArgsIsHelpError)
 
 
 def _command_name(err: Any) -> str:

@@ -28,8 +28,10 @@ def top_xy(world):
 def test_robot_stands_upright_for_a_minute():
     world = World(CFG, AWAY)
     start = top_xy(world)
-    drift = max(np.linalg.norm(top_xy(world) - start) for _ in range(3600)
-                if world.step(straight()) is None)
+    drift = 0.0
+    for _ in range(3600):
+        world.step(straight())
+        drift = max(drift, np.linalg.norm(top_xy(world) - start))
     assert drift < 0.02
 
 

@@ -149,9 +149,3 @@ class World:
             "bulge_center": self.bulge.center,
             "bulge_size": self.bulge.size,
         }
-
-    def wall_face_x(self) -> float:
-        """The x of the wall's face at the ball's height (nearest segment), m."""
-        poses = self.wall.poses()
-        nearest = int(np.argmin(np.abs(poses[:, 1] - self.ball.position.y)))
-        return float(poses[nearest, 0] - self.cfg.segment_width / 2.0)
