@@ -10,10 +10,22 @@ SEED   ?= 0
 ART    := artefacts
 
 BASELINE_REPLAYS := $(foreach t,low high,$(foreach b,straight wave,$(ART)/replay-$(t)-$(b).h5))
+NETS := $(foreach n,timing wave position presence,$(ART)/$(n).h5)
 
-.PHONY: install test test-long all bench clean traces
+.PHONY: install test test-long all bench clean traces golden
 
-all: install $(BASELINE_REPLAYS)
+# a command that fails (a bar not met) must not leave its target looking up to date
+.DELETE_ON_ERROR:
+
+all: install $(NETS) $(BASELINE_REPLAYS)
+
+# the pretrained nets, one file each (each net has its own random stream: same as `all`)
+$(NETS): $(ART)/%.h5: $(STAMP)
+	$(ANC) pretrain $* --seed $(SEED) --out-dir $(ART)
+
+# the golden weights the tests compare against (remake only on purpose, and say why)
+golden: install
+	$(ANC) pretrain all --seed 0 --out-dir tests/golden
 
 # the shipped human traces (committed; `make traces` remakes them from the bots)
 traces: install

@@ -20,8 +20,10 @@ from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artef
 from anc_cli.artefacts import ArtefactError, check_inputs, describe, input_ref, read_artefact
 from anc_cli.baselines import BASELINES, make_baseline
 from anc_cli.bots import BOTS, record_bot
-from anc_cli.cli_render import render_info, render_summary
+from anc_cli.cli_render import render_info, render_pretrain, render_summary, stage_progress
 from anc_cli.config import WorldConfig
+from anc_cli.nets.training import Bar
+from anc_cli.pretrain import NETS, pretrain_net, summary_of, write_weights
 from anc_cli.replay import TrajectoryRecorder, write_trajectory
 from anc_cli.replay import replay as run_replay
 from anc_cli.traces import read_trace, write_trace
@@ -114,10 +116,46 @@ def _not_yet(stage: str, issue: int) -> None:
     raise typer.Exit(1)
 
 
-@app.command(context_settings=STAGE_STUB, epilog="Example: anc pretrain all --seed 0")
-def pretrain() -> None:
-    """Train the timing, wave, position and presence nets -> artefacts/<net>.h5."""
-    _not_yet("pretrain", 4)
+@app.command(epilog="Examples: anc pretrain all --seed 0 ; "
+             "anc pretrain wave --out-dir /tmp/nets --json")
+def pretrain(
+    net: Annotated[str, typer.Argument(help="timing, wave, position, presence, or all.")],
+    seed: SeedOption = 0,
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder for <net>.h5.")]
+    = Path("artefacts"),
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Train the timing, wave, position and presence nets -> artefacts/<net>.h5.
+
+    Each net's bar (SPEC §4) is measured on held-out data and stored in its artefact; the
+    command exits 1 if a bar is not met (the artefact is still written, for inspection).
+    """
+    if net not in (*NETS, "all"):
+        raise CliError(f"NET must be one of {', '.join(NETS)} or all, got '{net}'")
+    names = NETS if net == "all" else (net,)
+    cfg = WorldConfig()
+    results = {}
+    with stage_progress(quiet) as progress:
+        for name in names:
+            trained = pretrain_net(name, cfg, seed, progress)
+            progress.finish(name)
+            path = write_weights(out_dir / f"{name}.h5", trained, cfg, seed)
+            results[name] = dict(summary_of(trained), out=str(path))
+    failed = [f"{name}: {bar.describe()}" for name in names
+              for bar in _failed_bars(results[name])]
+    if as_json:
+        typer.echo(json.dumps({"nets": results, "bars_met": not failed}, sort_keys=True))
+    elif not quiet:
+        render_pretrain(results)
+    if failed:
+        typer.echo("anc pretrain: bar not met: " + "; ".join(failed), err=True)
+        raise typer.Exit(1)
+
+
+def _failed_bars(summary: dict[str, Any]) -> list[Bar]:
+    return [Bar(name, b["value"], b["threshold"], b["at_least"], b["unit"])
+            for name, b in summary["bars"].items() if not b["met"]]
 
 
 @app.command(epilog="Examples: anc record --bot low --seed 1 --out traces/low.h5 ; "

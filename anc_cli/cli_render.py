@@ -3,9 +3,18 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+)
 from rich.table import Table
 
 stdout = Console(highlight=False, soft_wrap=True)
@@ -18,7 +27,11 @@ def render_info(description: dict[str, Any]) -> None:
     stdout.print(f"[bold]{d['path']}[/bold]: {d['kind']} artefact, schema {d['schema']}, "
                  f"anc {d['anc_version']}, created {d['created_utc']}, seed {d['seed']}")
     if d["summary"]:
-        stdout.print(_key_values("summary", d["summary"]))
+        summary = dict(d["summary"])
+        bars = summary.pop("bars", None)
+        stdout.print(_key_values("summary", _flat(summary)))
+        if bars:
+            stdout.print(_bars_table("bars", {"": bars}))
     if d["inputs"]:
         table = Table(title="inputs", title_justify="left")
         for column in ("kind", "path", "sha256", "status"):
@@ -34,13 +47,74 @@ def render_info(description: dict[str, Any]) -> None:
 
 def render_summary(summary: dict[str, Any]) -> None:
     """A command's result as a two-column table."""
-    flat = {}
-    for key, value in summary.items():
+    stdout.print(_key_values("result", _flat(summary)))
+
+
+def render_pretrain(results: dict[str, dict[str, Any]]) -> None:
+    """Every pretrained net's bars (value, bar, met) and the time it took."""
+    stdout.print(_bars_table("pretrain", {name: r["bars"] for name, r in results.items()},
+                             {name: r["seconds"] for name, r in results.items()}))
+
+
+class StageProgress:
+    """Progress of named stages, as ``progress(stage, done, total)``; ``finish(stage)`` fills
+    a stage's bar (a net that converged before its iteration budget)."""
+
+    def __init__(self, progress: Progress | None) -> None:
+        self._progress = progress
+        self._tasks: dict[str, Any] = {}
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if self._progress is None:
+            return
+        if stage not in self._tasks:
+            self._tasks[stage] = self._progress.add_task(stage, total=total)
+        self._progress.update(self._tasks[stage], completed=done, total=total)
+
+    def finish(self, stage: str) -> None:
+        if self._progress is not None and stage in self._tasks:
+            task = self._tasks[stage]
+            self._progress.update(task, completed=self._progress.tasks[task].total)
+
+
+@contextmanager
+def stage_progress(quiet: bool) -> Iterator[StageProgress]:
+    """Rich progress bars on stderr, one per stage (none with ``quiet``)."""
+    if quiet:
+        yield StageProgress(None)
+        return
+    columns = (TextColumn("{task.description:>9}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn())
+    with Progress(*columns, console=stderr) as progress:
+        yield StageProgress(progress)
+
+
+def _flat(values: dict[str, Any]) -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in values.items():
         if isinstance(value, dict):
             flat.update({f"{key}.{k}": v for k, v in value.items()})
         else:
             flat[key] = value
-    stdout.print(_key_values("result", flat))
+    return flat
+
+
+def _bars_table(title: str, bars_by_net: dict[str, dict[str, Any]],
+                seconds: dict[str, float] | None = None) -> Table:
+    table = Table(title=title, title_justify="left")
+    for column in ("net", "bar", "measured", "needed", "met"):
+        table.add_column(column)
+    if seconds is not None:
+        table.add_column("seconds", justify="right")
+    for net, bars in bars_by_net.items():
+        for name, bar in bars.items():
+            sign = ">=" if bar["at_least"] else "<="
+            row = [net, name, f"{bar['value']:.6g}", f"{sign} {bar['threshold']:g}",
+                   "yes" if bar["met"] else "[red]NO[/red]"]
+            if seconds is not None:
+                row.append(f"{seconds[net]:.1f}")
+            table.add_row(*row)
+    return table
 
 
 def _key_values(title: str, values: dict[str, Any]) -> Table:

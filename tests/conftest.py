@@ -50,3 +50,14 @@ def make_artefact(tmp_path: Path):
 @pytest.fixture
 def runner() -> CliRunner:
     return CliRunner()
+
+
+@pytest.fixture(scope="session")
+def pretrained(tmp_path_factory) -> tuple[Path, object]:
+    """``anc pretrain all --seed 0 --json`` run once per session: (folder, CLI result)."""
+    from anc_cli.cli import app
+
+    out = tmp_path_factory.mktemp("pretrained")
+    result = CliRunner().invoke(app, ["pretrain", "all", "--seed", "0", "--out-dir", str(out),
+                                      "--json", "--quiet"])
+    return out, result

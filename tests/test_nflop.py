@@ -1,0 +1,96 @@
+"""The n-flop bars of SPEC §3: one winner, uniform winners, bias, cycling with no input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import chisquare
+
+from anc_cli.nets.nflop import NFlop, NFlopConfig, run_cycles
+
+
+@pytest.mark.parametrize("n", [5, 3])
+def test_ten_thousand_unbiased_cycles_have_one_uniform_winner(n):
+    cfg = NFlopConfig(n=n)
+    winners, settled = run_cycles(cfg, cycles=100, rng=np.random.default_rng(n), flops=100)
+    assert winners.size == 10_000
+    assert settled.mean() >= 0.999
+    counts = np.bincount(winners.ravel(), minlength=n)
+    assert chisquare(counts).pvalue > 0.01
+
+
+@pytest.mark.parametrize("n", [5, 3])
+def test_a_bias_raises_its_neurons_win_rate_monotonically(n):
+    cfg = NFlopConfig(n=n)
+    levels = [0.0, 0.01, 0.02, 0.04, 0.08]
+    rates = []
+    for level in levels:
+        drive = np.zeros(n)
+        drive[1] = level
+        winners, settled = run_cycles(cfg, cycles=2, rng=np.random.default_rng(7), flops=3000,
+                                      drive=drive)
+        assert settled.mean() >= 0.999
+        rates.append(np.mean(winners == 1))
+    assert rates[0] == pytest.approx(1 / n, abs=0.03)
+    assert all(later > earlier + 0.02 for earlier, later in zip(rates, rates[1:], strict=False))
+
+
+def test_it_keeps_cycling_with_zero_input():
+    cfg = NFlopConfig(n=5)
+    flop, rng = NFlop(cfg), np.random.default_rng(3)
+    states, high_phase_min = [], []
+    for tick in range(200 * cfg.period):
+        step = flop.step(0.0, rng)
+        if tick % cfg.period == cfg.high_ticks - 1:
+            high_phase_min.append(step.outputs.min())  # the high-energy state: all near 1
+        if step.cycle_end:
+            assert step.settled
+            states.append(step.state)
+        assert step.activity == pytest.approx(step.outputs.sum())
+    assert len(states) == 200
+    assert min(high_phase_min) > 0.9
+    assert set(states) == set(range(5))
+    changes = np.mean(np.diff(states) != 0)
+    assert changes == pytest.approx(0.8, abs=0.1)  # a fresh winner each cycle, not a stuck one
+
+
+def test_the_state_is_latched_for_a_whole_cycle():
+    cfg = NFlopConfig(n=3)
+    flop, rng = NFlop(cfg), np.random.default_rng(0)
+    ticks = [flop.step(0.0, rng) for _ in range(3 * cfg.period)]
+    assert all(t.state == -1 for t in ticks[:cfg.period - 1])
+    for cycle in range(1, 3):
+        block = ticks[cycle * cfg.period - 1:(cycle + 1) * cfg.period - 1]
+        assert len({t.state for t in block}) == 1
+        assert block[0].cycle_end and not any(t.cycle_end for t in block[1:])
+    assert [t.k for t in ticks[:cfg.period]] == [3.0] * cfg.high_ticks + \
+        [cfg.k_low] * (cfg.period - cfg.high_ticks)
+
+
+def test_the_object_and_the_batch_run_the_same_dynamics():
+    cfg = NFlopConfig(n=4)
+    flop, rng = NFlop(cfg), np.random.default_rng(9)
+    states = []
+    for _ in range(20 * cfg.period):
+        step = flop.step(0.0, rng)
+        if step.cycle_end:
+            states.append(step.state)
+    winners, _ = run_cycles(cfg, cycles=20, rng=np.random.default_rng(9), flops=1)
+    assert states == winners[:, 0].tolist()
+
+
+def test_the_same_seed_gives_the_same_outputs():
+    cfg = NFlopConfig()
+    runs = []
+    for _ in range(2):
+        flop, rng = NFlop(cfg), np.random.default_rng(42)
+        runs.append(np.array([flop.step(np.array([0.02, 0, 0.1, 0, 0]), rng).outputs
+                              for _ in range(90)]))
+    assert np.array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("bad", [{"n": 1}, {"k_low": 1.5}, {"k_low": 0.0},
+                                 {"high_ticks": 30}, {"substeps": 0}])
+def test_impossible_configs_are_refused(bad):
+    with pytest.raises(ValueError):
+        NFlopConfig(**bad)
