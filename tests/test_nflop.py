@@ -94,3 +94,23 @@ def test_the_same_seed_gives_the_same_outputs():
 def test_impossible_configs_are_refused(bad):
     with pytest.raises(ValueError):
         NFlopConfig(**bad)
+
+
+def test_outside_neurons_drive_through_input_weights():
+    """A 5-flop wired as SPEC §5's: neuron 1 on the constant-1 line, neuron 3 on presence p."""
+    weights = np.zeros((2, 5))
+    weights[0, 0], weights[1, 2] = 0.03, 0.2
+    flop = NFlop(NFlopConfig(n=5), weights)
+    assert np.allclose(flop.drive(np.array([1.0, 0.0])), [0.03, 0, 0, 0, 0])
+    rng = np.random.default_rng(1)
+    states = {"away": [], "touching": []}
+    for presence, label in ((0.0, "away"), (1.0, "touching")):
+        for _ in range(100 * flop.cfg.period):
+            step = flop.step(np.array([1.0, presence]), rng)
+            if step.cycle_end:
+                states[label].append(step.state)
+    away, touching = (np.bincount(states[k], minlength=5) / 100 for k in ("away", "touching"))
+    assert away.argmax() == 0 and 0.4 < away[0] < 0.95  # the default state, but not always
+    assert touching.argmax() == 2 and touching[2] > 0.9
+    with pytest.raises(ValueError, match="shape"):
+        NFlop(NFlopConfig(n=5), np.zeros((2, 4)))

@@ -72,20 +72,18 @@ class NFlopConfig:
         return dataclasses.asdict(self)
 
 
-def substep(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
-            noise: np.ndarray) -> np.ndarray:
-    """One Euler step. ``outputs``, ``drive`` and ``noise`` (..., n); returns new outputs."""
-    inhibition = outputs.sum(axis=-1, keepdims=True) - outputs
-    net = k + drive - inhibition + noise
-    return outputs + (expit(cfg.gain * net) - outputs) / (cfg.tau * cfg.substeps)
-
-
 def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
             rng: np.random.Generator) -> np.ndarray:
-    """One control tick (``cfg.substeps`` Euler steps) of outputs (..., n) at K = ``k``."""
-    scale = cfg.noise_std / np.sqrt(cfg.tau * cfg.substeps)
-    for _ in range(cfg.substeps):
-        outputs = substep(cfg, outputs, k, drive, rng.normal(0.0, scale, size=outputs.shape))
+    """One control tick (``cfg.substeps`` Euler steps) of outputs (..., n) at K = ``k``.
+
+    The tick's noise is drawn at once, substep by substep in order, shape (substeps, ..., n).
+    """
+    rate = 1.0 / (cfg.tau * cfg.substeps)
+    noise = rng.normal(0.0, cfg.noise_std * np.sqrt(rate), size=(cfg.substeps, *outputs.shape))
+    excitation = k + drive  # net_i = K + drive_i - (sum_j y_j - y_i) + noise_i
+    for kick in noise:
+        net = excitation + kick + outputs - outputs.sum(axis=-1, keepdims=True)
+        outputs = outputs + rate * (expit(cfg.gain * net) - outputs)
     return outputs
 
 
@@ -107,20 +105,36 @@ class NFlopTick:
 
 
 class NFlop:
-    """A running n-flop: call :meth:`step` once per control tick with the outside drive."""
+    """A running n-flop: call :meth:`step` once per control tick with the outside inputs.
 
-    def __init__(self, cfg: NFlopConfig) -> None:
+    ``input_weights`` (m, n) weight m outside neurons (a constant-1 line, a detector's output,
+    a predictor's 16 outputs, ...) into the n neurons: the drive is ``inputs @ input_weights``.
+    Without them, :meth:`step` takes the drive (n,) itself.
+    """
+
+    def __init__(self, cfg: NFlopConfig, input_weights: np.ndarray | None = None) -> None:
+        if input_weights is not None and (input_weights.ndim != 2
+                                          or input_weights.shape[1] != cfg.n):
+            raise ValueError(f"input weights must have shape (inputs, {cfg.n}), "
+                             f"got {input_weights.shape}")
         self.cfg = cfg
+        self.input_weights = input_weights
         self.outputs = np.full(cfg.n, 0.5)
         self.tick = 0
         self.state = -1
         self.settled = False
 
-    def step(self, drive: np.ndarray | float, rng: np.random.Generator) -> NFlopTick:
-        """Advance one tick with external drive (n,) (or a scalar for all); noise from ``rng``."""
+    def drive(self, inputs: np.ndarray | float) -> np.ndarray:
+        """The drive (n,) of each neuron from the outside inputs."""
+        if self.input_weights is not None:
+            return np.asarray(inputs, dtype=float) @ self.input_weights
+        return np.broadcast_to(np.asarray(inputs, dtype=float), (self.cfg.n,))
+
+    def step(self, inputs: np.ndarray | float, rng: np.random.Generator) -> NFlopTick:
+        """Advance one tick with the outside ``inputs``; the neuron noise comes from ``rng``."""
         cycle_tick = self.tick % self.cfg.period
         k = self.cfg.k_at(cycle_tick)
-        drive = np.broadcast_to(np.asarray(drive, dtype=float), (self.cfg.n,))
+        drive = self.drive(inputs)
         self.outputs = advance(self.cfg, self.outputs, k, drive, rng)
         self.tick += 1
         cycle_end = cycle_tick == self.cfg.period - 1
