@@ -411,3 +411,7 @@ def _upgraded(artefact: Artefact) -> Artefact:
         artefact = spec.upgrade(artefact)
         _validate(artefact, _REGISTRY[(artefact.kind, artefact.schema)])
     return artefact
+
+
+# The kinds anc writes register themselves here, so that reading works for any importer.
+from anc_cli import kinds  # noqa: E402, F401  (after register_kind exists: kinds imports it)
