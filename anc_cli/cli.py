@@ -7,8 +7,10 @@ problem or an impossible option), 130 interrupted. Errors are one line on stderr
 from __future__ import annotations
 
 import json
+import os
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -20,13 +22,22 @@ from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artef
 from anc_cli.artefacts import ArtefactError, check_inputs, describe, input_ref, read_artefact
 from anc_cli.baselines import BASELINES, make_baseline
 from anc_cli.bots import BOTS, record_bot
-from anc_cli.cli_render import render_info, render_pretrain, render_summary, stage_progress
+from anc_cli.cli_render import (
+    evolve_progress,
+    render_info,
+    render_pretrain,
+    render_summary,
+    stage_progress,
+)
 from anc_cli.config import WorldConfig
+from anc_cli.episode import EpisodeResult
+from anc_cli.evolve import EvolveConfig, StopRule, make_controller
+from anc_cli.experiment import EvolveRequest, evolve_experiment, evolved_replay
 from anc_cli.nets.training import Bar
 from anc_cli.pretrain import NETS, pretrain_net, summary_of, write_weights
 from anc_cli.replay import TrajectoryRecorder, write_trajectory
 from anc_cli.replay import replay as run_replay
-from anc_cli.traces import read_trace, write_trace
+from anc_cli.traces import Trace, read_trace, write_trace
 
 
 class CliError(Exception):
@@ -180,36 +191,130 @@ def record(
     _report(summary, as_json, quiet)
 
 
-@app.command(context_settings=STAGE_STUB,
-             epilog="Example: anc evolve --trace traces/low.h5 --out artefacts/evolved-low.h5")
-def evolve() -> None:
-    """Evolve the controller's 192 genes against a trace -> artefacts/evolved-<name>.h5."""
-    _not_yet("evolve", 5)
+@app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 400 "
+             "--out artefacts/evolved-low.h5 ; anc evolve --trace traces/high.h5 --accepted 5000 "
+             "--workers 2 --resume --out artefacts/evolved-high.h5")
+def evolve(
+    trace: Annotated[Path, typer.Option("--trace", help="Human trace to evolve against.")],
+    out: Annotated[Path, typer.Option("--out", help="Evolution artefact to write (and resume).")],
+    weights_dir: Annotated[Path, typer.Option("--weights-dir",
+                                              help="Folder of the four pretrained nets.")]
+    = Path("artefacts"),
+    accepted: Annotated[int | None, typer.Option("--accepted", min=1,
+                                                 help="Stop after this many accepted mutations.")]
+    = None,
+    evaluations: Annotated[int | None, typer.Option("--evaluations", min=1,
+                                                    help="Stop after this many mutants.")] = None,
+    minutes: Annotated[float | None, typer.Option("--minutes", min=0.0,
+                                                  help="Stop after this many minutes.")] = None,
+    target: Annotated[float | None, typer.Option("--target",
+                                                 help="Stop at this fitness (m).")] = None,
+    seed: SeedOption = 0,
+    workers: Annotated[int, typer.Option("--workers", min=1,
+                                         help="Evaluation processes (default: all cores).")]
+    = os.cpu_count() or 1,
+    children: Annotated[int, typer.Option("--children", min=1,
+                                          help="Mutants per generation (1: the paper's (1+1)).")]
+    = 1,
+    resume: Annotated[bool, typer.Option("--resume",
+                                         help="Continue the run stored in --out.")] = False,
+    checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
+                                                      help="Checkpoint interval, s.")] = 5.0,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Evolve the controller's 192 genes against a trace -> artefacts/evolved-<name>.h5.
+
+    A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
+    parent if its fitness (the ball's rise, m) is at least the parent's. Results depend only on
+    --seed, never on --workers. Without --resume an existing --out is replaced.
+    """
+    stop = StopRule(accepted=accepted, evaluations=evaluations, minutes=minutes, target=target)
+    if not stop.is_set():
+        raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
+    request = EvolveRequest(trace=trace, weights_dir=weights_dir, out=out, seed=seed,
+                            workers=workers, evolve=EvolveConfig(children=children), stop=stop,
+                            resume=resume, checkpoint_every_s=checkpoint_seconds)
+    with evolve_progress(quiet, evaluations) as progress:
+        summary = evolve_experiment(request, progress)
+    _report(dict(summary, out=str(out)), as_json, quiet)
 
 
-@app.command(epilog="Examples: anc replay --trace traces/low.h5 --baseline wave "
-             "--out artefacts/replay-low-wave.h5 ; anc replay --trace traces/high.h5 --json")
+@app.command(epilog="Examples: anc replay artefacts/evolved-low.h5 --out "
+             "artefacts/replay-low.h5 ; anc replay --trace traces/low.h5 --baseline wave --json")
 def replay(
-    trace_path: Annotated[Path, typer.Option("--trace", help="Trace artefact to replay.")],
-    baseline: Annotated[str, typer.Option("--baseline",
-                                          help="Reference controller: straight or wave.")]
-    = "straight",
+    artefact: Annotated[Path | None, typer.Argument(help="An evolution artefact to replay.")]
+    = None,
+    trace_path: Annotated[Path | None, typer.Option(
+        "--trace", help="Trace to replay (default: the one the artefact was evolved on).")]
+    = None,
+    baseline: Annotated[str | None, typer.Option(
+        "--baseline", help="Reference controller instead of an artefact: straight or wave.")]
+    = None,
+    weights_dir: Annotated[Path | None, typer.Option(
+        "--weights-dir", help="Folder of the nets (default: where evolve read them).")] = None,
+    accepted: Annotated[int | None, typer.Option(
+        "--accepted", min=0, help="Replay the k-th accepted chromosome (0: the initial one).")]
+    = None,
     out: Annotated[Path | None, typer.Option("--out", help="Trajectory artefact to write.")]
     = None,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Re-simulate a trace with a controller -> a trajectory artefact, and say how it went."""
-    if baseline not in BASELINES:
-        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{baseline}'")
-    trace = read_trace(trace_path)
-    controller = make_baseline(baseline, trace.world)
-    recorder = TrajectoryRecorder() if out is not None else None
-    result = run_replay(trace, controller, recorder)
+    """Re-simulate a trace with an evolved robot or a baseline -> a trajectory artefact."""
+    if artefact is not None and baseline is not None:
+        raise CliError("give an evolution artefact or --baseline, not both")
+    if artefact is None:
+        played = _replay_baseline(trace_path, baseline, out is not None)
+    else:
+        played = _replay_evolved(artefact, trace_path, weights_dir, accepted, out is not None)
     if out is not None:
-        write_trajectory(out, recorder, result, trace, baseline, seed=0,
-                         inputs=[input_ref(trace_path)])
-    _report(dict(result.summary(), controller=baseline, trace=str(trace_path)), as_json, quiet)
+        write_trajectory(out, played.recorder, played.result, played.trace, played.name,
+                         seed=played.seed, inputs=played.inputs, extra_config=played.config)
+    _report(played.summary, as_json, quiet)
+
+
+@dataclass
+class _Played:
+    """One replay, ready to report and write."""
+
+    summary: dict[str, Any]
+    result: EpisodeResult
+    recorder: TrajectoryRecorder | None
+    trace: Trace
+    name: str
+    seed: int
+    inputs: list
+    config: dict[str, Any] | None = None
+
+
+def _replay_baseline(trace_path: Path | None, baseline: str | None, recording: bool) -> _Played:
+    name = baseline or "straight"
+    if trace_path is None:
+        raise CliError("--trace is needed to replay a baseline")
+    if name not in BASELINES:
+        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
+    trace = read_trace(trace_path)
+    controller = make_baseline(name, trace.world)
+    recorder = TrajectoryRecorder(controller) if recording else None
+    result = run_replay(trace, controller, recorder)
+    summary = dict(result.summary(), controller=name, trace=str(trace_path))
+    return _Played(summary, result, recorder, trace, name, 0, [input_ref(trace_path)])
+
+
+def _replay_evolved(artefact: Path, trace_path: Path | None, weights_dir: Path | None,
+                    accepted: int | None, recording: bool) -> _Played:
+    chosen = evolved_replay(artefact, trace_path, weights_dir, accepted)
+    controller = make_controller(chosen.problem, chosen.genes, chosen.index)
+    recorder = TrajectoryRecorder(controller) if recording else None
+    result = run_replay(chosen.problem.trace, controller, recorder)
+    summary = dict(result.summary(), controller="anc", artefact=str(artefact),
+                   trace=chosen.inputs[1].path, evaluation=chosen.index,
+                   stored_fitness=chosen.stored_fitness)
+    config = {"evaluation": chosen.index, "accepted": accepted,
+              "controller_config": chosen.problem.controller.to_dict()}
+    return _Played(summary, result, recorder, chosen.problem.trace, "anc", chosen.problem.seed,
+                   chosen.inputs, config)
 
 
 @app.command(context_settings=STAGE_STUB, epilog="Example: anc report artefacts/")

@@ -89,6 +89,39 @@ def stage_progress(quiet: bool) -> Iterator[StageProgress]:
         yield StageProgress(progress)
 
 
+class EvolveProgress:
+    """One bar for an evolution run: evaluations, accepted, best fitness, evaluations/s."""
+
+    def __init__(self, progress: Progress | None, total: int | None) -> None:
+        self._progress = progress
+        self._task = None if progress is None else progress.add_task(
+            "evolve", total=total, accepted=0, best=0.0, rate=0.0)
+        self._began: tuple[float, int] | None = None
+
+    def __call__(self, state: Any, elapsed_s: float) -> None:
+        if self._progress is None:
+            return
+        if self._began is None:
+            self._began = (elapsed_s, state.evaluations)
+        spent = max(elapsed_s - self._began[0], 1e-9)
+        rate = (state.evaluations - self._began[1]) / spent
+        self._progress.update(self._task, completed=state.evaluations, accepted=state.accepted,
+                              best=state.parent_fitness, rate=rate)
+
+
+@contextmanager
+def evolve_progress(quiet: bool, total: int | None) -> Iterator[EvolveProgress]:
+    """A rich bar on stderr for ``anc evolve`` (none with ``quiet``)."""
+    if quiet:
+        yield EvolveProgress(None, total)
+        return
+    columns = (TextColumn("evolve"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("accepted {task.fields[accepted]}  best {task.fields[best]:.4f} m  "
+                          "{task.fields[rate]:.2f} eval/s"), TimeElapsedColumn())
+    with Progress(*columns, console=stderr) as progress:
+        yield EvolveProgress(progress, total)
+
+
 def _flat(values: dict[str, Any]) -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for key, value in values.items():

@@ -82,13 +82,20 @@ class WorldConfig:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Controller timing shared by the wave baseline and the neural controller (SPEC §2, §5)."""
+    """The neural controller's fixed wiring and timing (SPEC §2, §5); the wave baseline uses
+    ``timing_period`` too. Weights here are not evolved (the chromosome is W3 and the wave
+    generator's input weights)."""
 
     timing_period: int = 30  # control ticks per timing-generator step (0.5 s at 60 Hz)
+    flop_period: int = 30  # ticks per 5-flop K cycle (the 3-flop's is timing_period)
+    default_weight: float = 0.03  # constant-1 line -> 5-flop neuron 1 (the default mode)
+    ball_weight: float = 0.2  # presence p -> 5-flop neuron 3 (the wave behaviour)
+    position_gain: float = 0.02  # the 3-flop's drive is position_gain * (q @ W3)
 
     def __post_init__(self) -> None:
-        if self.timing_period < 1:
-            raise ValueError(f"timing_period must be at least 1 tick, got {self.timing_period}")
+        if self.timing_period < 2 or self.flop_period < 2:
+            raise ValueError("timing_period and flop_period must be at least 2 ticks, got "
+                             f"{self.timing_period} and {self.flop_period}")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -5,6 +5,12 @@ The trajectory artefact holds, per tick t (T ticks): ``time`` (T,) s; ``ball/pos
 angle (rad); ``robot/sensors`` (T, 3n); ``robot/outputs`` (T, n) muscle commands u;
 ``robot/joint_angles`` (T, n) measured, rad; ``wall/state`` (T, 5): base x, foot x, groove
 compression (m), bulge centre (joints), bulge size; ``human/move`` and ``human/bend`` (T,).
+
+With the neural controller it also holds, under ``controller/``: ``presence`` (T,) p,
+``position`` (T, n) q, ``flop5`` (T, 5) and ``flop3`` (T, 3) outputs, ``behaviour`` (T,) the
+latched 5-flop state and ``command`` (T,) the 3-flop's (0-based, -1 before the first cycle),
+``timing`` (T, n) the timing state, ``wave`` (T, n) the wave generator's outputs, and
+``activity/<module>`` (T,) the sum of each module's outputs (SPEC §5 energy bookkeeping).
 """
 
 from __future__ import annotations
@@ -26,13 +32,28 @@ from anc_cli.world.world import World
 class TrajectoryRecorder:
     """Collects one row per tick of everything the trajectory artefact holds."""
 
-    def __init__(self) -> None:
+    def __init__(self, controller: object | None = None) -> None:
+        self.controller = controller  # read its ``last`` tick, if it has one
         self.rows: dict[str, list] = {name: [] for name in (
             "time", "ball/position", "ball/velocity", "robot/poses", "wall/poses",
             "robot/sensors", "robot/outputs", "robot/joint_angles", "wall/state",
             "human/move", "human/bend")}
 
     def __call__(self, world: World, outputs: np.ndarray, action: HumanAction) -> None:
+        self._world_row(world, outputs, action)
+        tick = getattr(self.controller, "last", None)
+        if tick is not None:
+            self._controller_row(tick)
+
+    def _controller_row(self, tick) -> None:
+        values = {"presence": tick.presence, "position": tick.position, "flop5": tick.flop5,
+                  "flop3": tick.flop3, "behaviour": tick.behaviour, "command": tick.command,
+                  "timing": tick.timing, "wave": tick.wave,
+                  **{f"activity/{k}": v for k, v in tick.activity.items()}}
+        for name, value in values.items():
+            self.rows.setdefault(f"controller/{name}", []).append(value)
+
+    def _world_row(self, world: World, outputs: np.ndarray, action: HumanAction) -> None:
         row = self.rows
         row["time"].append(world.time)
         row["ball/position"].append(world.ball_position())
@@ -50,6 +71,9 @@ class TrajectoryRecorder:
         arrays = {name: np.array(values) for name, values in self.rows.items()}
         arrays["human/move"] = arrays["human/move"].astype(np.int8)
         arrays["human/bend"] = arrays["human/bend"].astype(np.int8)
+        for name in ("controller/behaviour", "controller/command"):
+            if name in arrays:
+                arrays[name] = arrays[name].astype(np.int8)
         return arrays
 
 

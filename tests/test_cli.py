@@ -97,7 +97,7 @@ def test_bad_option_exits_2_with_one_line(runner):
     _assert_one_line_error(runner.invoke(app, ["nosuchstage"]), "nosuchstage")
 
 
-@pytest.mark.parametrize("stage", ["evolve", "report"])
+@pytest.mark.parametrize("stage", ["report"])
 def test_stages_not_built_yet_say_so_and_exit_1(runner, stage):
     result = runner.invoke(app, [stage, "anything"])
     assert result.exit_code == 1

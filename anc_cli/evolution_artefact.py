@@ -1,0 +1,106 @@
+"""The ``evolution`` artefact: a run's best chromosome, its history, and all it needs to resume.
+
+Datasets: ``best`` (192,) the parent (the fittest chromosome so far); ``initial`` (192,) where
+the run started; ``history/evaluation`` (A,) the evaluation index of each accepted chromosome
+(0 is the initial one) and ``history/fitness`` (A,) its fitness, m; ``history/outcome`` (A,)
+won, lost or empty; ``genome/names`` (192,) each gene's name. ``config`` holds the climber,
+controller and world configs and the gene layout; ``meta`` the counts, the best's evaluation
+index (which names its noise stream), the time spent and whether the run is done; ``inputs`` the
+trace and the four weight artefacts with their sha256.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anc_cli.artefacts import ArtefactError, InputRef, read_artefact, write_artefact
+from anc_cli.config import ControllerConfig, WorldConfig, from_dict
+from anc_cli.evolve import ClimbState, EvolveConfig
+from anc_cli.genome import GeneLayout
+from anc_cli.kinds import EVOLUTION
+
+
+@dataclass
+class EvolutionRecord:
+    """An evolution artefact read back."""
+
+    path: Path
+    state: ClimbState
+    initial: np.ndarray
+    evolve: EvolveConfig
+    controller: ControllerConfig
+    world: WorldConfig
+    layout: GeneLayout
+    seed: int
+    inputs: list[InputRef]
+    elapsed_s: float
+    done: bool
+    summary: dict[str, Any]
+
+    def input_of(self, kind: str, name: str | None = None) -> InputRef:
+        """The recorded input of ``kind`` (a weights input by its file name ``<name>.h5``)."""
+        for ref in self.inputs:
+            if ref.kind == kind and (name is None or Path(ref.path).stem == name):
+                return ref
+        raise ArtefactError(self.path, f"records no {name or kind} input")
+
+
+def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndarray, *,
+                    evolve: EvolveConfig, controller: ControllerConfig, world: WorldConfig,
+                    layout: GeneLayout, seed: int, inputs: list[InputRef], elapsed_s: float,
+                    done: bool, summary: dict[str, Any]) -> Path:
+    """Write (atomically) the state of a run: a checkpoint, or with ``done`` its result."""
+    datasets = {
+        "best": state.parent,
+        "initial": initial,
+        "history/evaluation": np.array(state.history_evaluation, dtype=np.int64),
+        "history/fitness": np.array(state.history_fitness, dtype=float),
+        "history/outcome": np.array(state.history_outcome, dtype=str),
+        "genome/names": np.array(layout.names(), dtype=str),
+    }
+    config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
+              "world": world.to_dict(), "layout": layout.to_dict()}
+    meta = {"evaluations": state.evaluations, "accepted": state.accepted,
+            "best_fitness": state.parent_fitness, "best_index": state.parent_index,
+            "elapsed_s": elapsed_s, "done": done}
+    return write_artefact(path, EVOLUTION.kind, datasets, config=config, seed=seed,
+                          inputs=inputs, meta=meta, summary=summary)
+
+
+def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
+    """Read an evolution artefact; ArtefactError on any inconsistency."""
+    artefact = read_artefact(path, EVOLUTION.kind)
+    where = artefact.path
+    try:
+        evolve = from_dict(EvolveConfig, artefact.config["evolve"])
+        controller = from_dict(ControllerConfig, artefact.config["controller"])
+        world = from_dict(WorldConfig, artefact.config["world"])
+        meta = artefact.meta
+        state = ClimbState(
+            parent=np.asarray(artefact["best"], dtype=float),
+            parent_fitness=float(meta["best_fitness"]),
+            parent_index=int(meta["best_index"]),
+            evaluations=int(meta["evaluations"]),
+            accepted=int(meta["accepted"]),
+            history_evaluation=[int(v) for v in artefact["history/evaluation"]],
+            history_fitness=[float(v) for v in artefact["history/fitness"]],
+            history_outcome=[str(v) for v in artefact.datasets.get("history/outcome", [])],
+        )
+        elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise ArtefactError(where, f"bad evolution metadata ({err})") from None
+    layout = GeneLayout.for_robot(world.n_joints)
+    if state.parent.shape != (layout.size,):
+        raise ArtefactError(where, f"best chromosome has {state.parent.size} genes, "
+                                   f"the layout needs {layout.size}")
+    if len(state.history_fitness) != len(state.history_evaluation):
+        raise ArtefactError(where, "history/evaluation and history/fitness differ in length")
+    return EvolutionRecord(path=where, state=state, initial=np.asarray(artefact["initial"]),
+                           evolve=evolve, controller=controller, world=world, layout=layout,
+                           seed=artefact.seed, inputs=artefact.inputs, elapsed_s=elapsed,
+                           done=done, summary=artefact.summary)

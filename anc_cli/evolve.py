@@ -1,0 +1,287 @@
+"""Mutation-selection hill climbing on the 192 genes (SPEC §6, paper sections 7-8).
+
+The climber speaks ask/tell: :meth:`HillClimber.ask` gives the next generation's λ mutants of
+the parent, :meth:`HillClimber.tell` takes their fitnesses and keeps the best one if it is at
+least as fit as the parent (λ = 1 is the paper's (1+1)). Randomness is indexed, never carried:
+evaluation i (0 is the initial chromosome, mutants count from 1) draws its mutation from the
+stream (seed, "mutation", i) and its neuron noise from (seed, "noise", i). So a run depends on
+nothing but its seed and its inputs: not on the number of workers, not on where it was stopped
+and resumed, and any evaluation can be replayed exactly from its index.
+
+:func:`run` drives a climber with an evaluator (in-process, or a process pool with
+``--workers N``). With more workers than children it evaluates the next generations
+speculatively, as if the parent were kept; once a mutant is accepted, the speculative ones made
+from the old parent are thrown away and asked again, so the result is the serial one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from anc_cli.config import ControllerConfig
+from anc_cli.controller import Brain, NeuralController
+from anc_cli.replay import replay
+from anc_cli.traces import Trace
+
+STREAMS = {"initial": 1, "mutation": 2, "noise": 3}
+
+
+def stream(seed: int, name: str, index: int = 0) -> np.random.Generator:
+    """The random stream ``name`` of evaluation ``index`` in a run of ``seed``."""
+    key = (STREAMS[name], index)
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+
+
+@dataclass(frozen=True)
+class EvolveConfig:
+    """The climber's constants (SPEC §6)."""
+
+    mutation_rate: float = 0.10  # chance that a gene changes
+    mutation_size: float = 0.10  # a change is uniform in +- this
+    children: int = 1  # mutants per generation (lambda)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.mutation_rate <= 1.0:
+            raise ValueError(f"mutation_rate must lie in (0, 1], got {self.mutation_rate}")
+        if self.children < 1:
+            raise ValueError(f"children must be at least 1, got {self.children}")
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def mutation(size: int, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
+    """The change evaluation ``index`` makes to its parent, shape (size,)."""
+    rng = stream(seed, "mutation", index)
+    changed = rng.random(size) < cfg.mutation_rate
+    return np.where(changed, rng.uniform(-cfg.mutation_size, cfg.mutation_size, size), 0.0)
+
+
+# ------------------------------------------------------------------ fitness
+@dataclass(frozen=True)
+class Problem:
+    """Everything an evaluation needs (sent once to each worker)."""
+
+    trace: Trace
+    brain: Brain
+    controller: ControllerConfig
+    seed: int
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outcome of playing one chromosome on the trace."""
+
+    index: int
+    fitness: float
+    outcome: str | None
+    ticks: int
+
+
+def make_controller(problem: Problem, genes: np.ndarray, index: int) -> NeuralController:
+    """The controller of evaluation ``index``: this chromosome, that evaluation's noise."""
+    return NeuralController(problem.brain, genes, problem.trace.world, problem.controller,
+                            stream(problem.seed, "noise", index))
+
+
+def evaluate(problem: Problem, genes: np.ndarray, index: int) -> Evaluation:
+    """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise."""
+    result = replay(problem.trace, make_controller(problem, genes, index))
+    return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
+                      ticks=result.ticks)
+
+
+# ------------------------------------------------------------------ the climber
+@dataclass
+class ClimbState:
+    """Everything a run needs to continue: the parent and the history of accepted mutations.
+
+    ``evaluations`` counts mutants evaluated (the initial chromosome is evaluation 0).
+    ``history_*`` hold one entry per accepted chromosome, the initial one first.
+    """
+
+    parent: np.ndarray
+    parent_fitness: float
+    parent_index: int
+    evaluations: int = 0
+    accepted: int = 0
+    history_evaluation: list[int] = field(default_factory=list)
+    history_fitness: list[float] = field(default_factory=list)
+    history_outcome: list[str] = field(default_factory=list)
+
+    @classmethod
+    def start(cls, initial: np.ndarray, first: Evaluation) -> ClimbState:
+        return cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0,
+                   history_evaluation=[0], history_fitness=[first.fitness],
+                   history_outcome=[first.outcome or ""])
+
+
+@dataclass(frozen=True)
+class Candidate:
+    index: int
+    genes: np.ndarray
+
+
+class HillClimber:
+    """(1 + lambda) mutation-selection with ask/tell over a :class:`ClimbState`."""
+
+    def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int) -> None:
+        self.cfg, self.state, self.seed = cfg, state, seed
+
+    def ask(self, ahead: int = 0) -> list[Candidate]:
+        """The mutants of generation ``ahead`` after the current one, from the current parent."""
+        first = self.state.evaluations + 1 + ahead * self.cfg.children
+        size = self.state.parent.size
+        return [Candidate(i, self.state.parent + mutation(size, self.cfg, self.seed, i))
+                for i in range(first, first + self.cfg.children)]
+
+    def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
+        """Take one generation's results (in candidate order); True if the parent changed."""
+        state = self.state
+        best = max(range(len(results)), key=lambda k: (results[k].fitness, -k))
+        state.evaluations += len(results)
+        if results[best].fitness < state.parent_fitness:
+            return False
+        state.parent = candidates[best].genes
+        state.parent_fitness = results[best].fitness
+        state.parent_index = candidates[best].index
+        state.accepted += 1
+        state.history_evaluation.append(candidates[best].index)
+        state.history_fitness.append(results[best].fitness)
+        state.history_outcome.append(results[best].outcome or "")
+        return True
+
+
+def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveConfig,
+                  seed: int) -> np.ndarray:
+    """The chromosome after the accepted mutations ``accepted_indices`` (in order), rebuilt
+    exactly from the seed: the history needs no stored genes."""
+    genes = initial.copy()
+    for index in accepted_indices:
+        genes = genes + mutation(initial.size, cfg, seed, index)
+    return genes
+
+
+# ------------------------------------------------------------------ stopping
+@dataclass(frozen=True)
+class StopRule:
+    """When a run ends; any rule that is set and met ends it."""
+
+    accepted: int | None = None
+    evaluations: int | None = None
+    minutes: float | None = None
+    target: float | None = None
+
+    def reasons(self, state: ClimbState, elapsed_s: float) -> list[str]:
+        fired = []
+        if self.accepted is not None and state.accepted >= self.accepted:
+            fired.append(f"accepted {state.accepted} >= {self.accepted}")
+        if self.evaluations is not None and state.evaluations >= self.evaluations:
+            fired.append(f"evaluations {state.evaluations} >= {self.evaluations}")
+        if self.minutes is not None and elapsed_s >= 60.0 * self.minutes:
+            fired.append(f"minutes {elapsed_s / 60:.2f} >= {self.minutes}")
+        if self.target is not None and state.parent_fitness >= self.target:
+            fired.append(f"fitness {state.parent_fitness:.4f} >= target {self.target}")
+        return fired
+
+    def is_set(self) -> bool:
+        return any(v is not None for v in dataclasses.astuple(self))
+
+
+# ------------------------------------------------------------------ evaluators
+class Evaluator:
+    """Evaluates candidates in-process (``workers`` = 1) or in a pool of worker processes."""
+
+    def __init__(self, problem: Problem, workers: int = 1) -> None:
+        self.problem, self.workers = problem, max(1, workers)
+        self._pool: Executor | None = None
+        if self.workers > 1:
+            self._pool = ProcessPoolExecutor(self.workers, initializer=_init_worker,
+                                             initargs=(problem,))
+
+    def map(self, candidates: list[Candidate]) -> list[Evaluation]:
+        if self._pool is None:
+            return [evaluate(self.problem, c.genes, c.index) for c in candidates]
+        futures = [self._pool.submit(_evaluate_in_worker, c.genes, c.index) for c in candidates]
+        return [f.result() for f in futures]
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> Evaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+_WORKER_PROBLEM: Problem | None = None
+
+
+def _init_worker(problem: Problem) -> None:
+    global _WORKER_PROBLEM
+    _WORKER_PROBLEM = problem
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _evaluate_in_worker(genes: np.ndarray, index: int) -> Evaluation:
+    assert _WORKER_PROBLEM is not None
+    return evaluate(_WORKER_PROBLEM, genes, index)
+
+
+# ------------------------------------------------------------------ the driver
+Checkpoint = Callable[[ClimbState, float, bool], None]
+"""Called as checkpoint(state, elapsed_s, done) between generations."""
+
+
+def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
+        elapsed_s: float = 0.0, checkpoint: Checkpoint | None = None,
+        checkpoint_every_s: float = 5.0,
+        on_generation: Callable[[ClimbState, float], None] | None = None) -> list[str]:
+    """Climb until ``stop`` fires; returns its reasons. ``elapsed_s``: time already spent (a
+    resumed run). The checkpoint is written every ``checkpoint_every_s`` and at the end."""
+    began = time.monotonic() - elapsed_s
+    last_checkpoint = time.monotonic()
+    lookahead = max(1, evaluator.workers // climber.cfg.children)
+    while not (reasons := stop.reasons(climber.state, time.monotonic() - began)):
+        for _ in _generations(climber, evaluator, lookahead, stop):
+            if on_generation is not None:
+                on_generation(climber.state, time.monotonic() - began)
+        if checkpoint is not None and time.monotonic() - last_checkpoint >= checkpoint_every_s:
+            checkpoint(climber.state, time.monotonic() - began, False)
+            last_checkpoint = time.monotonic()
+    if checkpoint is not None:
+        checkpoint(climber.state, time.monotonic() - began, True)
+    return reasons
+
+
+def _generations(climber: HillClimber, evaluator: Evaluator, lookahead: int,
+                 stop: StopRule) -> Iterator[None]:
+    """Evaluate up to ``lookahead`` generations at once (as if the parent were kept), then tell
+    them in order until one is accepted or a count budget is reached."""
+    batches = [climber.ask(ahead) for ahead in range(_within_budget(climber, lookahead, stop))]
+    results = evaluator.map([c for batch in batches for c in batch])
+    at = 0
+    for batch in batches:
+        changed = climber.tell(batch, results[at:at + len(batch)])
+        at += len(batch)
+        yield
+        if changed:
+            return
+
+
+def _within_budget(climber: HillClimber, lookahead: int, stop: StopRule) -> int:
+    """No more generations than an evaluations budget leaves (so runs stop at the same place)."""
+    if stop.evaluations is None:
+        return lookahead
+    left = stop.evaluations - climber.state.evaluations
+    return max(1, min(lookahead, -(-left // climber.cfg.children)))

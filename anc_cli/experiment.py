@@ -1,0 +1,191 @@
+"""``anc evolve`` as a library call: load the inputs, start or resume, climb, checkpoint.
+
+:func:`evolve_experiment` is everything the command does except parsing and printing. A run
+writes its artefact at every checkpoint (atomically), so a crash or Ctrl-C loses at most the
+last few seconds; ``resume`` continues from the artefact and ends exactly where an uninterrupted
+run would.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anc_cli.artefacts import ArtefactError, InputRef, input_ref
+from anc_cli.config import ControllerConfig
+from anc_cli.controller import load_brain
+from anc_cli.evolution_artefact import EvolutionRecord, read_evolution, write_evolution
+from anc_cli.evolve import (
+    ClimbState,
+    Evaluator,
+    EvolveConfig,
+    HillClimber,
+    Problem,
+    StopRule,
+    chromosome_at,
+    evaluate,
+    run,
+    stream,
+)
+from anc_cli.genome import GeneLayout, initial_chromosome
+from anc_cli.traces import read_trace
+
+
+@dataclass(frozen=True)
+class EvolveRequest:
+    """What ``anc evolve`` was asked."""
+
+    trace: Path
+    weights_dir: Path
+    out: Path
+    seed: int = 0
+    workers: int = 1
+    evolve: EvolveConfig = EvolveConfig()
+    controller: ControllerConfig = ControllerConfig()
+    stop: StopRule = StopRule()
+    resume: bool = False
+    checkpoint_every_s: float = 5.0
+
+
+Progress = Callable[[ClimbState, float], None]
+
+
+def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:
+    """Run (or resume) an evolution; returns the summary written into the artefact."""
+    trace = read_trace(request.trace)
+    brain, weight_refs = load_brain(request.weights_dir, trace.world)
+    inputs = [input_ref(request.trace), *weight_refs]
+    problem = Problem(trace=trace, brain=brain, controller=request.controller, seed=request.seed)
+    layout = GeneLayout.for_robot(trace.world.n_joints, brain.wave.sizes[1])
+    record = _resumable(request, inputs) if request.resume and request.out.exists() else None
+    if record is None:
+        initial = initial_chromosome(layout, brain.wave.weights[0],
+                                     stream(request.seed, "initial"))
+        state, elapsed = ClimbState.start(initial, evaluate(problem, initial, 0)), 0.0
+    else:
+        initial, state, elapsed = record.initial, record.state, record.elapsed_s
+    began, evaluations_before = time.monotonic(), state.evaluations
+    summary: dict[str, Any] = {}
+
+    def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
+        summary.clear()
+        summary.update(_summary(state, request, elapsed_s, reasons_now(state, elapsed_s),
+                                (state.evaluations - evaluations_before)
+                                / max(time.monotonic() - began, 1e-9)))
+        write_evolution(request.out, state, initial, evolve=request.evolve,
+                        controller=request.controller, world=trace.world, layout=layout,
+                        seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
+                        summary=summary)
+
+    def reasons_now(state: ClimbState, elapsed_s: float) -> list[str]:
+        return request.stop.reasons(state, elapsed_s)
+
+    with Evaluator(problem, request.workers) as evaluator:
+        run(HillClimber(request.evolve, state, request.seed), evaluator, request.stop,
+            elapsed_s=elapsed, checkpoint=checkpoint,
+            checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
+    return dict(summary)
+
+
+def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reasons: list[str],
+             rate: float) -> dict[str, Any]:
+    fitness = np.array(state.history_fitness)
+    return {
+        "best_fitness": state.parent_fitness,
+        "best_index": state.parent_index,
+        "won": state.history_outcome[-1] == "won",
+        "initial_fitness": float(fitness[0]),
+        "initial_won": state.history_outcome[0] == "won",
+        "evaluations": state.evaluations,
+        "accepted": state.accepted,
+        "first_win_evaluation": _first_win(state),
+        "seconds": round(elapsed_s, 2),
+        "evaluations_per_second": round(rate, 3),
+        "workers": request.workers,
+        "children": request.evolve.children,
+        "stopped": reasons,
+        "trace": str(request.trace),
+    }
+
+
+def _first_win(state: ClimbState) -> int | None:
+    for index, outcome in zip(state.history_evaluation, state.history_outcome, strict=True):
+        if outcome == "won":
+            return index
+    return None
+
+
+def _resumable(request: EvolveRequest, inputs: list[InputRef]) -> EvolutionRecord:
+    """The run stored at ``request.out``, if it is the same experiment (else ArtefactError)."""
+    record = read_evolution(request.out)
+    if record.seed != request.seed:
+        raise ArtefactError(record.path, f"was run with --seed {record.seed}, not {request.seed}")
+    if record.evolve != request.evolve:
+        raise ArtefactError(record.path, f"was run with {record.evolve}, not {request.evolve}")
+    if record.controller != request.controller:
+        raise ArtefactError(record.path, "was run with another controller config")
+    recorded = {(ref.kind, Path(ref.path).name): ref.sha256 for ref in record.inputs}
+    for ref in inputs:
+        if recorded.get((ref.kind, Path(ref.path).name)) != ref.sha256:
+            raise ArtefactError(record.path, f"was run on another {Path(ref.path).name} "
+                                             f"({ref.path} has changed or differs)")
+    return record
+
+
+# ------------------------------------------------------------------ replaying a run
+@dataclass(frozen=True)
+class EvolvedReplay:
+    """What is needed to replay one chromosome of a run: it, its noise index and the inputs."""
+
+    problem: Problem
+    genes: np.ndarray
+    index: int  # the evaluation index (names the noise stream)
+    stored_fitness: float | None  # what evolve measured, when replaying on the run's own trace
+    inputs: list[InputRef]
+
+
+def evolved_replay(artefact: Path, trace_path: Path | None = None,
+                   weights_dir: Path | None = None, accepted: int | None = None) -> EvolvedReplay:
+    """The best chromosome of a run (or its ``accepted``-th accepted one; 0 is the initial),
+    with the trace (default: the run's own) and the weights it was evolved with."""
+    record = read_evolution(artefact)
+    own_trace = record.input_of("trace")
+    trace_path = trace_path or Path(own_trace.path)
+    trace = read_trace(trace_path)
+    if trace.world != record.world:
+        raise ArtefactError(trace_path, f"was recorded in another world config than {artefact}")
+    brain, weight_refs = _recorded_brain(record, weights_dir, trace)
+    genes, index, fitness = _chosen(record, accepted)
+    on_own_trace = input_ref(trace_path).sha256 == own_trace.sha256
+    problem = Problem(trace=trace, brain=brain, controller=record.controller, seed=record.seed)
+    return EvolvedReplay(problem=problem, genes=genes, index=index,
+                         stored_fitness=fitness if on_own_trace else None,
+                         inputs=[input_ref(artefact), input_ref(trace_path), *weight_refs])
+
+
+def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None, trace):
+    folder = weights_dir or Path(record.input_of("weights", "timing").path).parent
+    brain, refs = load_brain(folder, trace.world)
+    recorded = {Path(ref.path).name: ref.sha256 for ref in record.inputs if ref.kind == "weights"}
+    for ref in refs:
+        if recorded.get(Path(ref.path).name) != ref.sha256:
+            raise ArtefactError(ref.path, f"differs from the weights {record.path} was evolved "
+                                          "with (sha256); pass --weights-dir with those")
+    return brain, refs
+
+
+def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, int, float]:
+    state = record.state
+    if accepted is None:
+        return state.parent, state.parent_index, state.parent_fitness
+    if not 0 <= accepted < len(state.history_evaluation):
+        raise ArtefactError(record.path, f"has accepted chromosomes 0 .. "
+                                         f"{len(state.history_evaluation) - 1}, not {accepted}")
+    genes = chromosome_at(record.initial, state.history_evaluation[1:accepted + 1],
+                          record.evolve, record.seed)
+    return genes, state.history_evaluation[accepted], state.history_fitness[accepted]

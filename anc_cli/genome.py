@@ -1,0 +1,72 @@
+"""The chromosome's named gene layout (SPEC §5): W3 (16 x 3) then the wave generator's
+input-to-hidden weights (16 x 9), 192 genes for a 16-joint robot.
+
+Gene names say where each gene goes: ``w3[j,c]`` weights position output j into 3-flop neuron c
+(0 left, 1 stop, 2 right); ``wave_w0[p,h]`` weights timing position p into wave hidden unit h.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Block:
+    """One named matrix of genes."""
+
+    name: str
+    shape: tuple[int, int]
+
+    @property
+    def size(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+
+@dataclass(frozen=True)
+class GeneLayout:
+    """The blocks of a chromosome, in order; ravel and unravel between vector and matrices."""
+
+    blocks: tuple[Block, ...]
+
+    @classmethod
+    def for_robot(cls, n_joints: int = 16, wave_hidden: int = 9) -> GeneLayout:
+        return cls((Block("w3", (n_joints, 3)), Block("wave_w0", (n_joints, wave_hidden))))
+
+    @property
+    def size(self) -> int:
+        return sum(block.size for block in self.blocks)
+
+    def names(self) -> list[str]:
+        """One name per gene, e.g. ``w3[4,2]``."""
+        return [f"{b.name}[{i},{j}]" for b in self.blocks
+                for i in range(b.shape[0]) for j in range(b.shape[1])]
+
+    def ravel(self, matrices: dict[str, np.ndarray]) -> np.ndarray:
+        """The chromosome (size,) from one matrix per block."""
+        return np.concatenate([np.asarray(matrices[b.name], dtype=float).reshape(b.size)
+                               for b in self.blocks])
+
+    def unravel(self, genes: np.ndarray) -> dict[str, np.ndarray]:
+        """One (copied) matrix per block from a chromosome; ValueError on a wrong length."""
+        genes = np.asarray(genes, dtype=float)
+        if genes.shape != (self.size,):
+            raise ValueError(f"a chromosome of this layout has {self.size} genes, "
+                             f"got shape {genes.shape}")
+        matrices, at = {}, 0
+        for block in self.blocks:
+            matrices[block.name] = genes[at:at + block.size].reshape(block.shape).copy()
+            at += block.size
+        return matrices
+
+    def to_dict(self) -> dict:
+        return {"blocks": [{"name": b.name, "shape": list(b.shape)} for b in self.blocks],
+                "size": self.size}
+
+
+def initial_chromosome(layout: GeneLayout, wave_w0: np.ndarray,
+                       rng: np.random.Generator) -> np.ndarray:
+    """SPEC §6: W3 uniform in [-0.5, 0.5], the wave genes as pretrained."""
+    w3 = layout.blocks[0]
+    return layout.ravel({"w3": rng.uniform(-0.5, 0.5, size=w3.shape), "wave_w0": wave_w0})
