@@ -11,17 +11,41 @@ ART    := artefacts
 
 BASELINE_REPLAYS := $(foreach t,low high,$(foreach b,straight wave,$(ART)/replay-$(t)-$(b).h5))
 NETS := $(foreach n,timing wave position presence,$(ART)/$(n).h5)
+EVOLVED := $(ART)/evolved-low.h5 $(ART)/evolved-high.h5
+EVOLVED_REPLAYS := $(ART)/replay-low.h5 $(ART)/replay-high.h5
+WORKERS ?= 2
+# the experiments' budgets: stop at the first win (fitness >= 0.7 m) or after N mutants
+BUDGET_low ?= --target 0.7 --evaluations 1500
+BUDGET_high ?= --evaluations 600
+# the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
+PAPER_low := --evaluations 19000
+PAPER_high := --accepted 5000
 
-.PHONY: install test test-long all bench clean traces golden
+.PHONY: install test test-long all bench clean traces golden paper
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
 
-all: install $(NETS) $(BASELINE_REPLAYS)
+all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS)
 
 # the pretrained nets, one file each (each net has its own random stream: same as `all`)
 $(NETS): $(ART)/%.h5: $(STAMP)
 	$(ANC) pretrain $* --seed $(SEED) --out-dir $(ART)
+
+# evolution checkpoints into $@.run (kept if interrupted: the next make resumes it), and the
+# result takes the real name only when the run is complete
+$(EVOLVED): $(ART)/evolved-%.h5: traces/%.h5 $(NETS)
+	$(ANC) evolve --trace $< --weights-dir $(ART) $(BUDGET_$*) --seed $(SEED) \
+		--workers $(WORKERS) --resume --out $@.run
+	mv $@.run $@
+
+$(EVOLVED_REPLAYS): $(ART)/replay-%.h5: $(ART)/evolved-%.h5
+	$(ANC) replay $< --out $@
+
+# the paper's budgets: hours on two cores (each run resumes if interrupted)
+paper: install
+	$(MAKE) ART=$(ART)/paper BUDGET_low="$(PAPER_low)" BUDGET_high="$(PAPER_high)" \
+		$(foreach t,low high,$(ART)/paper/evolved-$(t).h5 $(ART)/paper/replay-$(t).h5)
 
 # the golden weights the tests compare against (remake only on purpose, and say why)
 golden: install
@@ -29,8 +53,8 @@ golden: install
 
 # the shipped human traces (committed; `make traces` remakes them from the bots)
 traces: install
-	$(ANC) record --bot low --seed 1 --seconds 40 --out traces/low.h5
-	$(ANC) record --bot high --seed 1 --seconds 40 --out traces/high.h5
+	$(ANC) record --bot low --seed 1 --seconds 20 --out traces/low.h5
+	$(ANC) record --bot high --seed 1 --seconds 20 --out traces/high.h5
 
 $(ART)/replay-%-straight.h5: traces/%.h5 $(STAMP)
 	$(ANC) replay --trace $< --baseline straight --out $@

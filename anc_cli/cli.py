@@ -10,7 +10,6 @@ import json
 import os
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -19,8 +18,8 @@ from typer._click.exceptions import ClickException, NoArgsIsHelpError
 from typer.core import TyperGroup
 
 from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artefact kinds)
-from anc_cli.artefacts import ArtefactError, check_inputs, describe, input_ref, read_artefact
-from anc_cli.baselines import BASELINES, make_baseline
+from anc_cli.artefacts import ArtefactError, check_inputs, describe, read_artefact
+from anc_cli.baselines import BASELINES
 from anc_cli.bots import BOTS, record_bot
 from anc_cli.cli_render import (
     evolve_progress,
@@ -30,14 +29,13 @@ from anc_cli.cli_render import (
     stage_progress,
 )
 from anc_cli.config import WorldConfig
-from anc_cli.episode import EpisodeResult
-from anc_cli.evolve import EvolveConfig, StopRule, make_controller
-from anc_cli.experiment import EvolveRequest, evolve_experiment, evolved_replay
+from anc_cli.evolve import EvolveConfig, StopRule
+from anc_cli.experiment import EvolveRequest, evolve_experiment
 from anc_cli.nets.training import Bar
 from anc_cli.pretrain import NETS, pretrain_net, summary_of, write_weights
-from anc_cli.replay import TrajectoryRecorder, write_trajectory
-from anc_cli.replay import replay as run_replay
-from anc_cli.traces import Trace, read_trace, write_trace
+from anc_cli.replay import write_trajectory
+from anc_cli.replaying import replay_baseline, replay_evolved
+from anc_cli.traces import write_trace
 
 
 class CliError(Exception):
@@ -265,56 +263,18 @@ def replay(
     if artefact is not None and baseline is not None:
         raise CliError("give an evolution artefact or --baseline, not both")
     if artefact is None:
-        played = _replay_baseline(trace_path, baseline, out is not None)
+        name = baseline or "straight"
+        if trace_path is None:
+            raise CliError("--trace is needed to replay a baseline")
+        if name not in BASELINES:
+            raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
+        played = replay_baseline(trace_path, name)
     else:
-        played = _replay_evolved(artefact, trace_path, weights_dir, accepted, out is not None)
+        played = replay_evolved(artefact, trace_path, weights_dir, accepted)
     if out is not None:
         write_trajectory(out, played.recorder, played.result, played.trace, played.name,
                          seed=played.seed, inputs=played.inputs, extra_config=played.config)
     _report(played.summary, as_json, quiet)
-
-
-@dataclass
-class _Played:
-    """One replay, ready to report and write."""
-
-    summary: dict[str, Any]
-    result: EpisodeResult
-    recorder: TrajectoryRecorder | None
-    trace: Trace
-    name: str
-    seed: int
-    inputs: list
-    config: dict[str, Any] | None = None
-
-
-def _replay_baseline(trace_path: Path | None, baseline: str | None, recording: bool) -> _Played:
-    name = baseline or "straight"
-    if trace_path is None:
-        raise CliError("--trace is needed to replay a baseline")
-    if name not in BASELINES:
-        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
-    trace = read_trace(trace_path)
-    controller = make_baseline(name, trace.world)
-    recorder = TrajectoryRecorder(controller) if recording else None
-    result = run_replay(trace, controller, recorder)
-    summary = dict(result.summary(), controller=name, trace=str(trace_path))
-    return _Played(summary, result, recorder, trace, name, 0, [input_ref(trace_path)])
-
-
-def _replay_evolved(artefact: Path, trace_path: Path | None, weights_dir: Path | None,
-                    accepted: int | None, recording: bool) -> _Played:
-    chosen = evolved_replay(artefact, trace_path, weights_dir, accepted)
-    controller = make_controller(chosen.problem, chosen.genes, chosen.index)
-    recorder = TrajectoryRecorder(controller) if recording else None
-    result = run_replay(chosen.problem.trace, controller, recorder)
-    summary = dict(result.summary(), controller="anc", artefact=str(artefact),
-                   trace=chosen.inputs[1].path, evaluation=chosen.index,
-                   stored_fitness=chosen.stored_fitness)
-    config = {"evaluation": chosen.index, "accepted": accepted,
-              "controller_config": chosen.problem.controller.to_dict()}
-    return _Played(summary, result, recorder, chosen.problem.trace, "anc", chosen.problem.seed,
-                   chosen.inputs, config)
 
 
 @app.command(context_settings=STAGE_STUB, epilog="Example: anc report artefacts/")

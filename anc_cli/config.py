@@ -90,7 +90,7 @@ class ControllerConfig:
     flop_period: int = 30  # ticks per 5-flop K cycle (the 3-flop's is timing_period)
     default_weight: float = 0.03  # constant-1 line -> 5-flop neuron 1 (the default mode)
     ball_weight: float = 0.2  # presence p -> 5-flop neuron 3 (the wave behaviour)
-    position_gain: float = 0.02  # the 3-flop's drive is position_gain * (q @ W3)
+    position_gain: float = 0.3  # the 3-flop's drive is position_gain * (q @ W3)
 
     def __post_init__(self) -> None:
         if self.timing_period < 2 or self.flop_period < 2:

@@ -17,7 +17,7 @@ from the old parent are thrown away and asked again, so the result is the serial
 from __future__ import annotations
 
 import dataclasses
-import os
+import signal
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -228,9 +228,10 @@ _WORKER_PROBLEM: Problem | None = None
 
 
 def _init_worker(problem: Problem) -> None:
+    """Keep the problem; leave Ctrl-C to the parent (which checkpoints and stops the pool)."""
     global _WORKER_PROBLEM
     _WORKER_PROBLEM = problem
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _evaluate_in_worker(genes: np.ndarray, index: int) -> Evaluation:

@@ -41,11 +41,11 @@ def test_shipped_high_trace_needs_only_an_upright_robot():
     check_high(read_trace(TRACES / "high.h5"))
 
 
-def test_shipped_traces_are_40_s_bot_traces_in_the_default_world():
+def test_shipped_traces_are_20_s_bot_traces_in_the_default_world():
     for name in ("low", "high"):
         trace = read_trace(TRACES / f"{name}.h5")
         assert trace.producer == f"bot:{name}"
-        assert trace.seconds == pytest.approx(40.0)
+        assert trace.seconds == pytest.approx(20.0)
         assert trace.world == CFG
         assert trace.release_tick is not None
 

@@ -1,0 +1,60 @@
+"""``anc replay`` as library calls: replay a baseline or an evolved chromosome on a trace, with
+everything recorded, and say how it went."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from anc_cli.analysis import behaviour_figures
+from anc_cli.artefacts import InputRef, input_ref
+from anc_cli.baselines import make_baseline
+from anc_cli.episode import EpisodeResult
+from anc_cli.evolve import make_controller
+from anc_cli.experiment import evolved_replay
+from anc_cli.replay import TrajectoryRecorder, replay
+from anc_cli.traces import Trace, read_trace
+
+
+@dataclass
+class Played:
+    """One replay, ready to report and write as a trajectory."""
+
+    summary: dict[str, Any]
+    result: EpisodeResult
+    recorder: TrajectoryRecorder
+    trace: Trace
+    name: str
+    seed: int
+    inputs: list[InputRef]
+    config: dict[str, Any] | None = None
+
+
+def replay_baseline(trace_path: Path, name: str) -> Played:
+    """Replay ``trace_path`` with the baseline ``name`` (KeyError for an unknown one)."""
+    trace = read_trace(trace_path)
+    controller = make_baseline(name, trace.world)
+    recorder = TrajectoryRecorder(controller)
+    result = replay(trace, controller, recorder)
+    summary = dict(result.summary(), controller=name, trace=str(trace_path),
+                   **behaviour_figures(recorder.arrays(), result.release_tick))
+    return Played(summary, result, recorder, trace, name, 0, [input_ref(trace_path)])
+
+
+def replay_evolved(artefact: Path, trace_path: Path | None = None,
+                   weights_dir: Path | None = None, accepted: int | None = None) -> Played:
+    """Replay the best (or the ``accepted``-th accepted) chromosome of an evolution run with
+    the noise of the evaluation that measured it: its fitness is the stored one, exactly."""
+    chosen = evolved_replay(artefact, trace_path, weights_dir, accepted)
+    controller = make_controller(chosen.problem, chosen.genes, chosen.index)
+    recorder = TrajectoryRecorder(controller)
+    result = replay(chosen.problem.trace, controller, recorder)
+    summary = dict(result.summary(), controller="anc", artefact=str(artefact),
+                   trace=chosen.inputs[1].path, evaluation=chosen.index,
+                   stored_fitness=chosen.stored_fitness,
+                   **behaviour_figures(recorder.arrays(), result.release_tick))
+    config = {"evaluation": chosen.index, "accepted": accepted,
+              "controller_config": chosen.problem.controller.to_dict()}
+    return Played(summary, result, recorder, chosen.problem.trace, "anc", chosen.problem.seed,
+                  chosen.inputs, config)

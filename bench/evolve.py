@@ -1,0 +1,88 @@
+"""Evolution speed: evaluations/s with 1 and 2 workers, and an evaluation against bare physics.
+
+Side by side in one run, on the shipped low trace cut to 20 s, with the golden weights:
+(a) the same 12 mutant evaluations of one run with 1 worker and with 2 (speculative) workers:
+    evaluations/s of each, and their ratio;
+(b) one evaluation of the initial chromosome against the bare ``space.step`` calls it contains
+    (ticks x substeps on an identical world): the ratio is the cost of sensors, nets, n-flops
+    and our tick around pymunk.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from anc_cli.config import ControllerConfig
+from anc_cli.controller import load_brain
+from anc_cli.evolve import (
+    ClimbState,
+    Evaluator,
+    EvolveConfig,
+    HillClimber,
+    Problem,
+    StopRule,
+    evaluate,
+    run,
+    stream,
+)
+from anc_cli.genome import GeneLayout, initial_chromosome
+from anc_cli.traces import read_trace
+from anc_cli.world.world import World
+
+ROOT = Path(__file__).parent.parent
+EVALUATIONS = 12
+
+
+def problem() -> Problem:
+    trace = read_trace(ROOT / "traces" / "low.h5")
+    cut = dataclasses.replace(trace, move=trace.move[:1200], bend=trace.bend[:1200])
+    brain, _ = load_brain(ROOT / "tests" / "golden", cut.world)
+    return Problem(trace=cut, brain=brain, controller=ControllerConfig(), seed=0)
+
+
+def initial(p: Problem) -> np.ndarray:
+    return initial_chromosome(GeneLayout.for_robot(), p.brain.wave.weights[0],
+                              stream(0, "initial"))
+
+
+def evaluations_per_second(p: Problem, workers: int) -> float:
+    genes = initial(p)
+    state = ClimbState.start(genes, evaluate(p, genes, 0))
+    with Evaluator(p, workers) as evaluator:
+        evaluator.map(HillClimber(EvolveConfig(), state, 0).ask())  # warm the pool up
+        start = time.perf_counter()
+        run(HillClimber(EvolveConfig(), state, 0), evaluator, StopRule(evaluations=EVALUATIONS))
+        return EVALUATIONS / (time.perf_counter() - start)
+
+
+def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
+    genes = initial(p)
+    start = time.perf_counter()
+    result = evaluate(p, genes, 0)
+    full = time.perf_counter() - start
+    world = World(p.trace.world, p.trace.ball_start)
+    dt = p.trace.world.control_dt / p.trace.world.substeps
+    steps = result.ticks * p.trace.world.substeps
+    start = time.perf_counter()
+    for _ in range(steps):
+        world.space.step(dt)
+    return full, time.perf_counter() - start, result.ticks
+
+
+def main() -> None:
+    p = problem()
+    one = evaluations_per_second(p, 1)
+    two = evaluations_per_second(p, 2)
+    full, bare, ticks = one_evaluation_against_bare_physics(p)
+    print(f"evaluations/s, 1 worker:  {one:8.2f}")
+    print(f"evaluations/s, 2 workers: {two:8.2f}   ratio 2/1: {two / one:5.2f}")
+    print(f"one evaluation: {ticks} ticks in {full:.3f} s; bare physics of those ticks "
+          f"{bare:.3f} s; ratio {full / bare:5.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,87 @@
+"""The autonomous neural controller in the world: default mode, the ball's call, bookkeeping."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anc_cli.config import ControllerConfig, WorldConfig
+from anc_cli.controller import DEFAULT, INTRINSIC, MODULES, WAVE, NeuralController, load_brain
+from anc_cli.genome import GeneLayout, initial_chromosome
+from anc_cli.world.world import World, default_ball_start
+
+GOLDEN = Path(__file__).parent / "golden"
+CFG = WorldConfig()
+
+
+@pytest.fixture(scope="module")
+def brain():
+    return load_brain(GOLDEN, CFG)[0]
+
+
+def initial(brain, seed=0):
+    return initial_chromosome(GeneLayout.for_robot(), brain.wave.weights[0],
+                              np.random.default_rng(seed))
+
+
+def run(brain, world: World, seconds: float, seed: int = 0):
+    controller = NeuralController(brain, initial(brain), CFG, ControllerConfig(),
+                                  np.random.default_rng(seed))
+    ticks, tops = [], []
+    for _ in range(int(seconds / CFG.control_dt)):
+        world.step(controller.act(world))
+        ticks.append(controller.last)
+        tops.append(world.robot_top())
+    return ticks, np.array(tops)
+
+
+def cycle_states(ticks, period=30):
+    return np.array([t.behaviour for t in ticks[period - 1::period] if t.behaviour >= 0])
+
+
+def test_default_mode_with_no_ball(brain):
+    """Ball far away: state 1 wins most 5-flop cycles, not all, and the robot stays upright."""
+    far = World(CFG, ball_start=(CFG.arena_left + 0.2, CFG.arena_height - 0.2))
+    ticks, tops = run(brain, far, 60.0)
+    states = cycle_states(ticks)
+    share = np.bincount(states, minlength=5) / len(states)
+    assert share.argmax() == DEFAULT and 0.5 < share[DEFAULT] < 0.97
+    assert all(t.presence < 0.5 for t in ticks)
+    assert tops.min() > 0.97 * CFG.robot_height  # upright the whole minute
+    assert np.all(np.isfinite(tops))
+
+
+def test_the_touching_ball_calls_the_wave(brain):
+    """Ball pinned against the body: state 3 wins most cycles and the muscles take the wave."""
+    touching = World(CFG, ball_start=default_ball_start(CFG))
+    ticks, _ = run(brain, touching, 20.0)
+    states = cycle_states(ticks)
+    assert np.mean(states == WAVE) > 0.9
+    waving = [t for t in ticks if t.behaviour == WAVE]
+    assert all(np.array_equal(t.outputs, t.wave) for t in waving)
+    assert ticks[0].presence > 0.5  # (the wave may bend the body away from the pinned ball)
+
+
+def test_every_module_reports_its_activity_and_the_flops_never_rest(brain):
+    far = World(CFG, ball_start=(CFG.arena_left + 0.2, CFG.arena_height - 0.2))
+    ticks, _ = run(brain, far, 5.0)
+    assert set(ticks[0].activity) == set(MODULES)
+    for module in INTRINSIC:
+        assert min(t.activity[module] for t in ticks) > 0.5  # burning energy, no stimulus
+    assert max(t.activity["presence"] for t in ticks) < 0.5
+
+
+def test_the_same_seed_gives_the_same_commands(brain):
+    runs = []
+    for _ in range(2):
+        ticks, _ = run(brain, World(CFG, ball_start=default_ball_start(CFG)), 3.0, seed=4)
+        runs.append(np.array([t.outputs for t in ticks]))
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_a_chromosome_of_the_wrong_length_is_refused(brain):
+    with pytest.raises(ValueError, match="192 genes"):
+        NeuralController(brain, np.zeros(100), CFG, ControllerConfig(),
+                         np.random.default_rng(0))

@@ -1,0 +1,253 @@
+"""The hill climber and ``anc evolve``: indexed randomness, workers, resume, replay, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anc_cli.artefacts import read_artefact, write_artefact
+from anc_cli.cli import app
+from anc_cli.config import WorldConfig
+from anc_cli.evolution_artefact import read_evolution
+from anc_cli.evolve import (
+    Candidate,
+    ClimbState,
+    Evaluation,
+    EvolveConfig,
+    HillClimber,
+    StopRule,
+    chromosome_at,
+    mutation,
+)
+from anc_cli.traces import read_trace, write_trace
+
+ROOT = Path(__file__).parent.parent
+GOLDEN = ROOT / "tests" / "golden"
+
+
+@pytest.fixture(scope="module")
+def short_trace(tmp_path_factory) -> Path:
+    """The shipped low trace cut to 3 s after the release: a quick game."""
+    trace = read_trace(ROOT / "traces" / "low.h5")
+    end = trace.release_tick + 180
+    cut = dataclasses.replace(trace, move=trace.move[:end], bend=trace.bend[:end])
+    return write_trace(tmp_path_factory.mktemp("traces") / "short.h5", cut, seed=1)
+
+
+def evolve_args(trace: Path, out: Path, *extra: str) -> list[str]:
+    return ["evolve", "--trace", str(trace), "--weights-dir", str(GOLDEN), "--out", str(out),
+            "--quiet", "--json", *extra]
+
+
+def datasets(path: Path) -> dict[str, np.ndarray]:
+    return read_artefact(path).datasets
+
+
+def same_run(a: Path, b: Path) -> bool:
+    first, second = datasets(a), datasets(b)
+    return sorted(first) == sorted(second) and all(
+        np.array_equal(first[k], second[k]) for k in first)
+
+
+# ------------------------------------------------------------------ the algorithm
+def test_a_mutation_is_sparse_small_and_fixed_by_its_index():
+    cfg = EvolveConfig()
+    changes = np.array([mutation(192, cfg, seed=3, index=i) for i in range(1, 201)])
+    assert np.mean(changes != 0) == pytest.approx(0.10, abs=0.01)
+    assert np.abs(changes).max() <= 0.10
+    assert np.array_equal(mutation(192, cfg, 3, 7), mutation(192, cfg, 3, 7))
+    assert not np.array_equal(mutation(192, cfg, 3, 7), mutation(192, cfg, 4, 7))
+
+
+def test_tell_keeps_a_mutant_at_least_as_fit_and_the_first_best_of_a_generation():
+    state = ClimbState.start(np.zeros(4), Evaluation(0, 0.2, None, 10))
+    climber = HillClimber(EvolveConfig(children=3), state, seed=0)
+    batch = climber.ask()
+    assert [c.index for c in batch] == [1, 2, 3]
+    assert not climber.tell(batch, [Evaluation(c.index, 0.1, None, 5) for c in batch])
+    batch = climber.ask()
+    assert [c.index for c in batch] == [4, 5, 6]
+    fits = [0.2, 0.3, 0.3]
+    assert climber.tell(batch, [Evaluation(c.index, f, None, 5) for c, f in zip(batch, fits,
+                                                                                  strict=True)])
+    assert state.parent_index == 5 and state.parent_fitness == 0.3 and state.accepted == 1
+    assert np.array_equal(state.parent, batch[1].genes)
+    assert state.history_evaluation == [0, 5] and state.evaluations == 6
+
+
+def test_the_history_rebuilds_every_accepted_chromosome_exactly():
+    cfg = EvolveConfig()
+    initial = np.random.default_rng(0).normal(size=192)
+    state = ClimbState.start(initial, Evaluation(0, 0.0, None, 1))
+    climber = HillClimber(cfg, state, seed=9)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        batch: list[Candidate] = climber.ask()
+        fitness = state.parent_fitness - (0.0 if rng.uniform() < 0.4 else 1.0)  # ties accepted
+        climber.tell(batch, [Evaluation(batch[0].index, fitness, None, 1)])
+    assert state.accepted > 3
+    rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, seed=9)
+    assert np.array_equal(rebuilt, state.parent)
+
+
+def test_stop_rules():
+    state = ClimbState(np.zeros(2), 0.5, 0, evaluations=10, accepted=3)
+    assert StopRule(accepted=3).reasons(state, 0.0)
+    assert not StopRule(accepted=4, evaluations=11).reasons(state, 0.0)
+    assert StopRule(minutes=1.0).reasons(state, 61.0)
+    assert StopRule(target=0.5).reasons(state, 0.0)
+    assert not StopRule().is_set()
+
+
+# ------------------------------------------------------------------ the command
+def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path):
+    for workers in ("1", "2"):
+        result = runner.invoke(app, evolve_args(short_trace, tmp_path / f"w{workers}.h5",
+                                                "--evaluations", "14", "--seed", "5",
+                                                "--workers", workers))
+        assert result.exit_code == 0, result.output
+    assert same_run(tmp_path / "w1.h5", tmp_path / "w2.h5")
+    summary = json.loads(result.stdout)
+    assert summary["evaluations"] == 14 and summary["workers"] == 2
+
+
+def test_several_children_per_generation(runner, short_trace, tmp_path):
+    for workers in ("1", "2"):
+        result = runner.invoke(app, evolve_args(short_trace, tmp_path / f"c{workers}.h5",
+                                                "--evaluations", "12", "--children", "3",
+                                                "--workers", workers))
+        assert result.exit_code == 0, result.output
+    assert same_run(tmp_path / "c1.h5", tmp_path / "c2.h5")
+    assert read_evolution(tmp_path / "c1.h5").evolve.children == 3
+
+
+def test_info_gives_the_evolution_summary(runner, short_trace, tmp_path):
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "6",
+                                          "--workers", "1")).exit_code == 0
+    info = json.loads(runner.invoke(app, ["info", str(out), "--json"]).stdout)
+    for key in ("best_fitness", "evaluations", "accepted"):
+        assert key in info["summary"]
+    assert info["datasets"]["best"]["shape"] == [192]
+    assert [ref["kind"] for ref in info["inputs"]] == ["trace"] + ["weights"] * 4
+    assert all(ref["status"] == "ok" for ref in info["inputs"])
+
+
+def test_replay_measures_exactly_the_stored_fitness(runner, short_trace, tmp_path):
+    out = tmp_path / "e.h5"
+    result = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "16",
+                                            "--workers", "1", "--seed", "2"))
+    assert result.exit_code == 0, result.output
+    record = read_evolution(out)
+    chosen = [None] + sorted(np.random.default_rng(0).choice(
+        len(record.state.history_fitness), size=min(3, len(record.state.history_fitness)),
+        replace=False).tolist())
+    for accepted in chosen:
+        args = ["replay", str(out), "--json"] + ([] if accepted is None else
+                                                 ["--accepted", str(accepted)])
+        replayed = json.loads(runner.invoke(app, args).stdout)
+        expected = (record.state.parent_fitness if accepted is None
+                    else record.state.history_fitness[accepted])
+        assert replayed["fitness"] == expected == replayed["stored_fitness"]
+
+
+def test_a_replay_is_recorded_with_the_controller_state(runner, short_trace, tmp_path):
+    out, trajectory = tmp_path / "e.h5", tmp_path / "t.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "2",
+                                          "--workers", "1")).exit_code == 0
+    result = runner.invoke(app, ["replay", str(out), "--out", str(trajectory), "--quiet"])
+    assert result.exit_code == 0, result.output
+    data = datasets(trajectory)
+    ticks = len(data["time"])
+    assert data["controller/flop5"].shape == (ticks, 5)
+    assert data["controller/behaviour"].shape == (ticks,)
+    assert data["controller/activity/flop3"].shape == (ticks,)
+
+
+def test_resume_after_sigkill_equals_an_uninterrupted_run(runner, short_trace, tmp_path):
+    budget = ["--evaluations", "24", "--seed", "4", "--workers", "1"]
+    whole = tmp_path / "whole.h5"
+    assert runner.invoke(app, evolve_args(short_trace, whole, *budget)).exit_code == 0
+    killed = tmp_path / "killed.h5"
+    command = [sys.executable, "-m", "anc_cli", *evolve_args(short_trace, killed, *budget,
+                                                             "--checkpoint-seconds", "0")]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if killed.exists() and read_artefact(killed).meta["evaluations"] >= 6:
+            break
+        time.sleep(0.05)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    partial = read_artefact(killed).meta
+    assert not partial["done"] and partial["evaluations"] < 24
+    resumed = runner.invoke(app, evolve_args(short_trace, killed, *budget, "--resume"))
+    assert resumed.exit_code == 0, resumed.output
+    assert same_run(whole, killed)
+    assert read_artefact(killed).meta["done"]
+
+
+# ------------------------------------------------------------------ bad input
+def one_error_line(result) -> str:
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("anc: error: ")
+    return lines[0]
+
+
+def test_evolve_needs_a_budget(runner, short_trace, tmp_path):
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "e.h5")))
+    assert "budget" in line
+
+
+def test_weights_of_the_wrong_net(runner, short_trace, tmp_path):
+    weights = tmp_path / "weights"
+    shutil.copytree(GOLDEN, weights)
+    shutil.copy(weights / "wave.h5", weights / "timing.h5")
+    args = evolve_args(short_trace, tmp_path / "e.h5", "--evaluations", "2")
+    args[args.index("--weights-dir") + 1] = str(weights)
+    line = one_error_line(runner.invoke(app, args))
+    assert "timing.h5" in line and "expected the 'timing' net" in line
+    assert not (tmp_path / "e.h5").exists()
+
+
+def test_a_trace_from_another_world(runner, tmp_path):
+    trace = read_trace(ROOT / "traces" / "low.h5")
+    other = dataclasses.replace(trace, world=WorldConfig(ball_radius=0.09))
+    path = write_trace(tmp_path / "other.h5", other, seed=1)
+    line = one_error_line(runner.invoke(app, evolve_args(path, tmp_path / "e.h5",
+                                                         "--evaluations", "2")))
+    assert "another world config" in line and "ball_radius" in line
+
+
+def test_a_chromosome_of_the_wrong_length(runner, short_trace, tmp_path):
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "1",
+                                          "--workers", "1")).exit_code == 0
+    artefact = read_artefact(out)
+    data = dict(artefact.datasets, best=artefact["best"][:100])
+    write_artefact(out, "evolution", data, config=artefact.config, seed=artefact.seed,
+                   inputs=artefact.inputs, meta=artefact.meta, summary=artefact.summary)
+    line = one_error_line(runner.invoke(app, ["replay", str(out)]))
+    assert "100 genes" in line and "192" in line
+
+
+def test_resume_with_another_seed_is_refused_and_keeps_the_file(runner, short_trace, tmp_path):
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "2",
+                                          "--workers", "1")).exit_code == 0
+    before = out.read_bytes()
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "4",
+                                                         "--seed", "9", "--resume")))
+    assert "--seed 0" in line
+    assert out.read_bytes() == before

@@ -1,0 +1,40 @@
+"""The 192-gene layout: names, ravel/unravel, the initial chromosome."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from anc_cli.genome import GeneLayout, initial_chromosome
+
+
+def test_the_layout_has_192_named_genes():
+    layout = GeneLayout.for_robot()
+    assert layout.size == 192 == 16 * 3 + 16 * 9
+    names = layout.names()
+    assert len(names) == len(set(names)) == 192
+    assert names[0] == "w3[0,0]" and names[47] == "w3[15,2]" and names[48] == "wave_w0[0,0]"
+
+
+def test_ravel_and_unravel_are_inverse():
+    layout = GeneLayout.for_robot()
+    genes = np.random.default_rng(0).normal(size=192)
+    blocks = layout.unravel(genes)
+    assert blocks["w3"].shape == (16, 3) and blocks["wave_w0"].shape == (16, 9)
+    assert blocks["w3"][1, 0] == genes[3]
+    assert np.array_equal(layout.ravel(blocks), genes)
+    with pytest.raises(ValueError, match="192 genes"):
+        layout.unravel(genes[:-1])
+
+
+def test_other_body_lengths_have_their_own_layout():
+    assert GeneLayout.for_robot(12).size == 12 * 3 + 12 * 9
+
+
+def test_initial_chromosome_follows_spec():
+    layout = GeneLayout.for_robot()
+    wave_w0 = np.random.default_rng(1).normal(size=(16, 9))
+    genes = initial_chromosome(layout, wave_w0, np.random.default_rng(2))
+    blocks = layout.unravel(genes)
+    assert np.all(np.abs(blocks["w3"]) <= 0.5) and blocks["w3"].std() > 0.2
+    assert np.array_equal(blocks["wave_w0"], wave_w0)
