@@ -6,6 +6,7 @@ problem or an impossible option), 130 interrupted. Errors are one line on stderr
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import sys
@@ -224,8 +225,8 @@ def evolve(
     """Evolve the controller's 192 genes against a trace -> artefacts/evolved-<name>.h5.
 
     A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
-    parent if its fitness (the ball's rise, m) is at least the parent's. Results depend only on
-    --seed, never on --workers. Without --resume an existing --out is replaced.
+    parent if its fitness (the ball's rise, m) is at least the parent's. Results depend only
+    on --seed, never on --workers. Without --resume an existing --out is replaced.
     """
     stop = StopRule(accepted=accepted, evaluations=evaluations, minutes=minutes, target=target)
     if not stop.is_set():
@@ -297,6 +298,18 @@ def info(
         typer.echo(json.dumps(description, indent=2, sort_keys=True))
     else:
         render_info(description)
+
+
+def _reflow_help() -> None:
+    """Each command's help from its docstring, paragraphs joined into single lines (the
+    terminal wraps them; the docstring's own line breaks would show)."""
+    for command in app.registered_commands:
+        if command.help is None and command.callback is not None:
+            text = inspect.cleandoc(command.callback.__doc__ or "")
+            command.help = "\n\n".join(" ".join(p.split()) for p in text.split("\n\n"))
+
+
+_reflow_help()
 
 
 def main() -> None:
