@@ -2,8 +2,9 @@
 
 Datasets: ``best`` (192,) the parent (the fittest chromosome so far); ``initial`` (192,) where
 the run started; ``history/evaluation`` (A,) the evaluation index of each accepted chromosome
-(0 is the initial one) and ``history/fitness`` (A,) its fitness, m; ``history/outcome`` (A,)
-won, lost or empty; ``genome/names`` (192,) each gene's name. ``config`` holds the climber,
+(0 is the initial one) and ``history/fitness`` (A,) its fitness, m; ``history/score`` (A,) what
+selection compared (the rise, m, by default); ``history/outcome`` (A,) won, lost or empty;
+``genome/names`` (192,) each gene's name. ``config`` holds the climber,
 controller and world configs and the gene layout; ``meta`` the counts, the best's evaluation
 index (which names its noise stream), the time spent and whether the run is done; ``inputs`` the
 trace and the four weight artefacts with their sha256.
@@ -61,12 +62,14 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
         "history/evaluation": np.array(state.history_evaluation, dtype=np.int64),
         "history/fitness": np.array(state.history_fitness, dtype=float),
         "history/outcome": np.array(state.history_outcome, dtype=str),
+        "history/score": np.array(state.history_score, dtype=float),
         "genome/names": np.array(layout.names(), dtype=str),
     }
     config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
               "world": world.to_dict(), "layout": layout.to_dict()}
     meta = {"evaluations": state.evaluations, "accepted": state.accepted,
             "best_fitness": state.parent_fitness, "best_index": state.parent_index,
+            "best_score": state.parent_score,
             "elapsed_s": elapsed_s, "done": done}
     return write_artefact(path, EVOLUTION.kind, datasets, config=config, seed=seed,
                           inputs=inputs, meta=meta, summary=summary)
@@ -85,11 +88,13 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
             parent=np.asarray(artefact["best"], dtype=float),
             parent_fitness=float(meta["best_fitness"]),
             parent_index=int(meta["best_index"]),
+            parent_score=float(meta["best_score"]),
             evaluations=int(meta["evaluations"]),
             accepted=int(meta["accepted"]),
             history_evaluation=[int(v) for v in artefact["history/evaluation"]],
             history_fitness=[float(v) for v in artefact["history/fitness"]],
-            history_outcome=[str(v) for v in artefact.datasets.get("history/outcome", [])],
+            history_outcome=[str(v) for v in artefact["history/outcome"]],
+            history_score=[float(v) for v in artefact["history/score"]],
         )
         elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
     except (KeyError, TypeError, ValueError) as err:

@@ -1,12 +1,18 @@
 """Mutation-selection hill climbing on the 192 genes (SPEC §6, paper sections 7-8).
 
 The climber speaks ask/tell: :meth:`HillClimber.ask` gives the next generation's λ mutants of
-the parent, :meth:`HillClimber.tell` takes their fitnesses and keeps the best one if it is at
-least as fit as the parent (λ = 1 is the paper's (1+1)). Randomness is indexed, never carried:
-evaluation i (0 is the initial chromosome, mutants count from 1) draws its mutation from the
-stream (seed, "mutation", i) and its neuron noise from (seed, "noise", i). So a run depends on
-nothing but its seed and its inputs: not on the number of workers, not on where it was stopped
-and resumed, and any evaluation can be replayed exactly from its index.
+the parent, :meth:`HillClimber.tell` takes their results and keeps the best one if it scores at
+least as well as the parent (λ = 1 is the paper's (1+1)). The score is the ball's rise
+h_f - h_i (``selection="rise"``, the default) or SPEC §6's fitness, the rise clipped at 0
+(``selection="fitness"``). Clipped, every dropped or held ball scores the same 0, the climber
+accepts every such mutant and drifts, and the drift wears the pretrained wave away; the
+unclipped rise still prefers a held ball to a dropped one. The fitness is what is reported.
+
+Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
+from 1) draws its mutation from the stream (seed, "mutation", i) and its neuron noise from
+(seed, "noise", i). So a run depends on nothing but its seed and its inputs: not on the number
+of workers, not on where it was stopped and resumed, and any evaluation can be replayed exactly
+from its index.
 
 :func:`run` drives a climber with an evaluator (in-process, or a process pool with
 ``--workers N``). With more workers than children it evaluates the next generations
@@ -31,6 +37,7 @@ from anc_cli.replay import replay
 from anc_cli.traces import Trace
 
 STREAMS = {"initial": 1, "mutation": 2, "noise": 3}
+SELECTIONS = ("rise", "fitness")
 
 
 def stream(seed: int, name: str, index: int = 0) -> np.random.Generator:
@@ -46,8 +53,11 @@ class EvolveConfig:
     mutation_rate: float = 0.10  # chance that a gene changes
     mutation_size: float = 0.10  # a change is uniform in +- this
     children: int = 1  # mutants per generation (lambda)
+    selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
 
     def __post_init__(self) -> None:
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
         if not 0.0 < self.mutation_rate <= 1.0:
             raise ValueError(f"mutation_rate must lie in (0, 1], got {self.mutation_rate}")
         if self.children < 1:
@@ -80,9 +90,14 @@ class Evaluation:
     """The outcome of playing one chromosome on the trace."""
 
     index: int
-    fitness: float
+    fitness: float  # SPEC §6: the rise if positive, else 0 (m)
     outcome: str | None
     ticks: int
+    rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
+
+    def score(self, selection: str) -> float:
+        """What selection compares."""
+        return self.rise if selection == "rise" else self.fitness
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int) -> NeuralController:
@@ -95,7 +110,7 @@ def evaluate(problem: Problem, genes: np.ndarray, index: int) -> Evaluation:
     """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise."""
     result = replay(problem.trace, make_controller(problem, genes, index))
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
-                      ticks=result.ticks)
+                      ticks=result.ticks, rise=result.rise)
 
 
 # ------------------------------------------------------------------ the climber
@@ -110,17 +125,20 @@ class ClimbState:
     parent: np.ndarray
     parent_fitness: float
     parent_index: int
+    parent_score: float = 0.0
     evaluations: int = 0
     accepted: int = 0
     history_evaluation: list[int] = field(default_factory=list)
     history_fitness: list[float] = field(default_factory=list)
     history_outcome: list[str] = field(default_factory=list)
+    history_score: list[float] = field(default_factory=list)
 
     @classmethod
-    def start(cls, initial: np.ndarray, first: Evaluation) -> ClimbState:
+    def start(cls, initial: np.ndarray, first: Evaluation, selection: str) -> ClimbState:
+        score = first.score(selection)
         return cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0,
-                   history_evaluation=[0], history_fitness=[first.fitness],
-                   history_outcome=[first.outcome or ""])
+                   parent_score=score, history_evaluation=[0], history_fitness=[first.fitness],
+                   history_outcome=[first.outcome or ""], history_score=[score])
 
 
 @dataclass(frozen=True)
@@ -144,18 +162,21 @@ class HillClimber:
 
     def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
         """Take one generation's results (in candidate order); True if the parent changed."""
-        state = self.state
-        best = max(range(len(results)), key=lambda k: (results[k].fitness, -k))
+        state, selection = self.state, self.cfg.selection
+        best = max(range(len(results)), key=lambda k: (results[k].score(selection), -k))
         state.evaluations += len(results)
-        if results[best].fitness < state.parent_fitness:
+        score = results[best].score(selection)
+        if score < state.parent_score:
             return False
         state.parent = candidates[best].genes
         state.parent_fitness = results[best].fitness
+        state.parent_score = score
         state.parent_index = candidates[best].index
         state.accepted += 1
         state.history_evaluation.append(candidates[best].index)
         state.history_fitness.append(results[best].fitness)
         state.history_outcome.append(results[best].outcome or "")
+        state.history_score.append(score)
         return True
 
 

@@ -66,7 +66,8 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
     if record is None:
         initial = initial_chromosome(layout, brain.wave.weights[0],
                                      stream(request.seed, "initial"))
-        state, elapsed = ClimbState.start(initial, evaluate(problem, initial, 0)), 0.0
+        first = evaluate(problem, initial, 0)
+        state, elapsed = ClimbState.start(initial, first, request.evolve.selection), 0.0
     else:
         initial, state, elapsed = record.initial, record.state, record.elapsed_s
     began, evaluations_before = time.monotonic(), state.evaluations

@@ -1,6 +1,6 @@
 """Evolution speed: evaluations/s with 1 and 2 workers, and an evaluation against bare physics.
 
-Side by side in one run, on the shipped low trace cut to 20 s, with the golden weights:
+Side by side in one run, on the shipped low trace (20 s), with the golden weights:
 (a) the same 12 mutant evaluations of one run with 1 worker and with 2 (speculative) workers:
     evaluations/s of each, and their ratio;
 (b) one evaluation of the initial chromosome against the bare ``space.step`` calls it contains
@@ -10,7 +10,6 @@ Side by side in one run, on the shipped low trace cut to 20 s, with the golden w
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 
@@ -39,9 +38,8 @@ EVALUATIONS = 12
 
 def problem() -> Problem:
     trace = read_trace(ROOT / "traces" / "low.h5")
-    cut = dataclasses.replace(trace, move=trace.move[:1200], bend=trace.bend[:1200])
-    brain, _ = load_brain(ROOT / "tests" / "golden", cut.world)
-    return Problem(trace=cut, brain=brain, controller=ControllerConfig(), seed=0)
+    brain, _ = load_brain(ROOT / "tests" / "golden", trace.world)
+    return Problem(trace=trace, brain=brain, controller=ControllerConfig(), seed=0)
 
 
 def initial(p: Problem) -> np.ndarray:
@@ -51,7 +49,7 @@ def initial(p: Problem) -> np.ndarray:
 
 def evaluations_per_second(p: Problem, workers: int) -> float:
     genes = initial(p)
-    state = ClimbState.start(genes, evaluate(p, genes, 0))
+    state = ClimbState.start(genes, evaluate(p, genes, 0), "rise")
     with Evaluator(p, workers) as evaluator:
         evaluator.map(HillClimber(EvolveConfig(), state, 0).ask())  # warm the pool up
         start = time.perf_counter()

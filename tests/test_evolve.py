@@ -69,32 +69,47 @@ def test_a_mutation_is_sparse_small_and_fixed_by_its_index():
     assert not np.array_equal(mutation(192, cfg, 3, 7), mutation(192, cfg, 4, 7))
 
 
-def test_tell_keeps_a_mutant_at_least_as_fit_and_the_first_best_of_a_generation():
-    state = ClimbState.start(np.zeros(4), Evaluation(0, 0.2, None, 10))
-    climber = HillClimber(EvolveConfig(children=3), state, seed=0)
+def result(index: int, rise: float) -> Evaluation:
+    return Evaluation(index, max(rise, 0.0), None, 5, rise)
+
+
+@pytest.mark.parametrize("selection", ["rise", "fitness"])
+def test_tell_keeps_a_mutant_at_least_as_good_and_the_first_best_of_a_generation(selection):
+    state = ClimbState.start(np.zeros(4), result(0, 0.2), selection)
+    climber = HillClimber(EvolveConfig(children=3, selection=selection), state, seed=0)
     batch = climber.ask()
     assert [c.index for c in batch] == [1, 2, 3]
-    assert not climber.tell(batch, [Evaluation(c.index, 0.1, None, 5) for c in batch])
+    assert not climber.tell(batch, [result(c.index, 0.1) for c in batch])
     batch = climber.ask()
     assert [c.index for c in batch] == [4, 5, 6]
-    fits = [0.2, 0.3, 0.3]
-    assert climber.tell(batch, [Evaluation(c.index, f, None, 5) for c, f in zip(batch, fits,
-                                                                                  strict=True)])
+    rises = [0.2, 0.3, 0.3]
+    assert climber.tell(batch, [result(c.index, r) for c, r in zip(batch, rises, strict=True)])
     assert state.parent_index == 5 and state.parent_fitness == 0.3 and state.accepted == 1
     assert np.array_equal(state.parent, batch[1].genes)
     assert state.history_evaluation == [0, 5] and state.evaluations == 6
 
 
+def test_selection_on_the_rise_prefers_a_held_ball_to_a_dropped_one():
+    """Both score 0 as SPEC fitness; by the rise the sinking ball beats the dropped one."""
+    for selection, kept in (("rise", False), ("fitness", True)):
+        state = ClimbState.start(np.zeros(4), result(0, -0.02), selection)
+        climber = HillClimber(EvolveConfig(selection=selection), state, seed=0)
+        batch = climber.ask()
+        assert climber.tell(batch, [result(1, -0.8)]) is kept
+    with pytest.raises(ValueError, match="selection"):
+        EvolveConfig(selection="luck")
+
+
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
     cfg = EvolveConfig()
     initial = np.random.default_rng(0).normal(size=192)
-    state = ClimbState.start(initial, Evaluation(0, 0.0, None, 1))
+    state = ClimbState.start(initial, result(0, 0.0), "rise")
     climber = HillClimber(cfg, state, seed=9)
     rng = np.random.default_rng(1)
     for _ in range(30):
         batch: list[Candidate] = climber.ask()
-        fitness = state.parent_fitness - (0.0 if rng.uniform() < 0.4 else 1.0)  # ties accepted
-        climber.tell(batch, [Evaluation(batch[0].index, fitness, None, 1)])
+        rise = state.parent_score - (0.0 if rng.uniform() < 0.4 else 1.0)  # ties accepted
+        climber.tell(batch, [result(batch[0].index, rise)])
     assert state.accepted > 3
     rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, seed=9)
     assert np.array_equal(rebuilt, state.parent)
