@@ -125,25 +125,18 @@ def test_stop_rules():
 
 
 # ------------------------------------------------------------------ the command
-def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path):
+@pytest.mark.parametrize("children", [1, 3])
+def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path, children):
     for workers in ("1", "2"):
         result = runner.invoke(app, evolve_args(short_trace, tmp_path / f"w{workers}.h5",
-                                                "--evaluations", "14", "--seed", "5",
+                                                "--evaluations", "12", "--seed", "5",
+                                                "--children", str(children),
                                                 "--workers", workers))
         assert result.exit_code == 0, result.output
     assert same_run(tmp_path / "w1.h5", tmp_path / "w2.h5")
     summary = json.loads(result.stdout)
-    assert summary["evaluations"] == 14 and summary["workers"] == 2
-
-
-def test_several_children_per_generation(runner, short_trace, tmp_path):
-    for workers in ("1", "2"):
-        result = runner.invoke(app, evolve_args(short_trace, tmp_path / f"c{workers}.h5",
-                                                "--evaluations", "12", "--children", "3",
-                                                "--workers", workers))
-        assert result.exit_code == 0, result.output
-    assert same_run(tmp_path / "c1.h5", tmp_path / "c2.h5")
-    assert read_evolution(tmp_path / "c1.h5").evolve.children == 3
+    assert summary["evaluations"] == 12 and summary["workers"] == 2
+    assert read_evolution(tmp_path / "w1.h5").evolve.children == children
 
 
 def test_info_gives_the_evolution_summary(runner, short_trace, tmp_path):
