@@ -75,16 +75,13 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
 
     def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
         summary.clear()
-        summary.update(_summary(state, request, elapsed_s, reasons_now(state, elapsed_s),
-                                (state.evaluations - evaluations_before)
-                                / max(time.monotonic() - began, 1e-9)))
+        rate = (state.evaluations - evaluations_before) / max(time.monotonic() - began, 1e-9)
+        summary.update(_summary(state, request, elapsed_s,
+                                request.stop.reasons(state, elapsed_s), rate))
         write_evolution(request.out, state, initial, evolve=request.evolve,
                         controller=request.controller, world=trace.world, layout=layout,
                         seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
                         summary=summary)
-
-    def reasons_now(state: ClimbState, elapsed_s: float) -> list[str]:
-        return request.stop.reasons(state, elapsed_s)
 
     with Evaluator(problem, request.workers) as evaluator:
         run(HillClimber(request.evolve, state, request.seed), evaluator, request.stop,
@@ -98,6 +95,8 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
     fitness = np.array(state.history_fitness)
     return {
         "best_fitness": state.parent_fitness,
+        "best_score": state.parent_score,
+        "selection": request.evolve.selection,
         "best_index": state.parent_index,
         "won": state.history_outcome[-1] == "won",
         "initial_fitness": float(fitness[0]),
