@@ -15,7 +15,7 @@ EVOLVED := $(ART)/evolved-low.h5 $(ART)/evolved-high.h5
 EVOLVED_REPLAYS := $(ART)/replay-low.h5 $(ART)/replay-high.h5
 WORKERS ?= 2
 # the experiments' budgets: stop at the first win (fitness >= 0.7 m) or after N mutants
-BUDGET_low ?= --target 0.7 --evaluations 1500
+BUDGET_low ?= --target 0.7 --evaluations 3000
 BUDGET_high ?= --evaluations 300
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
 PAPER_low := --evaluations 19000
