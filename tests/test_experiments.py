@@ -17,7 +17,7 @@ from anc_cli.replaying import replay_evolved
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
-LOW_BUDGET = StopRule(target=0.7, evaluations=1500)
+LOW_BUDGET = StopRule(target=0.7, evaluations=3000)
 FRESH_NOISE = range(9000, 9006)
 
 pytestmark = pytest.mark.long
@@ -34,8 +34,9 @@ def wins_on_fresh_noise(artefact: Path, accepted: int | None = None) -> int:
     return sum(evaluate(chosen.problem, chosen.genes, i).outcome == "won" for i in FRESH_NOISE)
 
 
-@pytest.mark.xfail(reason="issue 5 open: in 1,500 mutants seed 0 reaches a rise of 0.48 m, "
-                          "not the win (about 0.72 m)", strict=False)
+@pytest.mark.xfail(reason="issue 5 open: seed 0 wins at evaluation 2,546 (budget 3,000), but "
+                          "only under that evaluation's noise; seeds 1 and 2 not yet run",
+                   strict=False)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_path):
     out = tmp_path / f"low-{seed}.h5"
@@ -48,7 +49,7 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_
     assert wins_on_fresh_noise(out) > wins_on_fresh_noise(out, accepted=0)
 
 
-@pytest.mark.xfail(reason="issue 5 open: needs experiment 2's robot to compare with",
+@pytest.mark.xfail(reason="issue 5 open: the high-trace robot waves as much as the low-trace one",
                    strict=False)
 def test_experiment_1_the_high_trace_robot_waves_less(tmp_path):
     low, high = tmp_path / "low.h5", tmp_path / "high.h5"
