@@ -49,7 +49,7 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_
     assert wins_on_fresh_noise(out) > wins_on_fresh_noise(out, accepted=0)
 
 
-@pytest.mark.xfail(reason="issue 5 open: the high-trace robot waves as much as the low-trace one",
+@pytest.mark.xfail(reason="issue 5 open: the high-trace robot waves only 20 % less",
                    strict=False)
 def test_experiment_1_the_high_trace_robot_waves_less(tmp_path):
     low, high = tmp_path / "low.h5", tmp_path / "high.h5"
