@@ -16,7 +16,8 @@ def behaviour_figures(arrays: dict[str, np.ndarray], release_tick: int | None) -
 
     ``wave_activity``: mean |u - 0.5| over joints and ticks (0: straight; 0.25 for the bump).
     ``state_shares``: share of ticks in each latched 5-flop state (1-based names).
-    ``intrinsic_share``: the n-flops' and timing generator's share of all module activity.
+    ``intrinsic_share``: the n-flops' and timing generator's activity over theirs plus the
+    presence and position nets' (the wave generator, a motor stage, counts in neither).
     """
     start = release_tick or 0
     outputs = arrays["robot/outputs"][start:]
@@ -27,6 +28,7 @@ def behaviour_figures(arrays: dict[str, np.ndarray], release_tick: int | None) -
     figures["state_shares"] = {f"state{k + 1}": float(np.mean(behaviour == k)) for k in range(5)}
     figures["wave_share"] = float(np.mean(behaviour == WAVE)) if len(behaviour) else 0.0
     totals = {m: float(np.sum(arrays[f"controller/activity/{m}"])) for m in MODULES}
-    driven = sum(totals[m] for m in INTRINSIC) + sum(totals[m] for m in STIMULUS)
-    figures["intrinsic_share"] = sum(totals[m] for m in INTRINSIC) / driven if driven else 0.0
+    intrinsic = sum(totals[m] for m in INTRINSIC)
+    both = intrinsic + sum(totals[m] for m in STIMULUS)
+    figures["intrinsic_share"] = intrinsic / both if both else 0.0
     return figures

@@ -18,7 +18,7 @@ import numpy as np
 
 from anc_cli.artefacts import ArtefactError, InputRef, input_ref
 from anc_cli.config import ControllerConfig
-from anc_cli.controller import load_brain
+from anc_cli.controller import Brain, load_brain
 from anc_cli.evolution_artefact import EvolutionRecord, read_evolution, write_evolution
 from anc_cli.evolve import (
     ClimbState,
@@ -33,7 +33,7 @@ from anc_cli.evolve import (
     stream,
 )
 from anc_cli.genome import GeneLayout, initial_chromosome
-from anc_cli.traces import read_trace
+from anc_cli.traces import Trace, read_trace
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,8 @@ def evolved_replay(artefact: Path, trace_path: Path | None = None,
                          inputs=[input_ref(artefact), input_ref(trace_path), *weight_refs])
 
 
-def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None, trace):
+def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None,
+                    trace: Trace) -> tuple[Brain, list[InputRef]]:
     folder = weights_dir or Path(record.input_of("weights", "timing").path).parent
     brain, refs = load_brain(folder, trace.world)
     recorded = {Path(ref.path).name: ref.sha256 for ref in record.inputs if ref.kind == "weights"}
