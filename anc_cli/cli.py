@@ -32,7 +32,6 @@ from anc_cli.cli_render import (
 from anc_cli.config import WorldConfig
 from anc_cli.evolve import EvolveConfig, StopRule
 from anc_cli.experiment import EvolveRequest, evolve_experiment
-from anc_cli.nets.training import Bar
 from anc_cli.pretrain import NETS, pretrain_net, summary_of, write_weights
 from anc_cli.replay import write_trajectory
 from anc_cli.replaying import replay_baseline, replay_evolved
@@ -145,15 +144,14 @@ def pretrain(
         raise CliError(f"NET must be one of {', '.join(NETS)} or all, got '{net}'")
     names = NETS if net == "all" else (net,)
     cfg = WorldConfig()
-    results = {}
+    results, failed = {}, []
     with stage_progress(quiet) as progress:
         for name in names:
             trained = pretrain_net(name, cfg, seed, progress)
             progress.finish(name)
             path = write_weights(out_dir / f"{name}.h5", trained, cfg, seed)
             results[name] = dict(summary_of(trained), out=str(path))
-    failed = [f"{name}: {bar.describe()}" for name in names
-              for bar in _failed_bars(results[name])]
+            failed += [f"{name}: {bar.describe()}" for bar in trained.failed()]
     if as_json:
         typer.echo(json.dumps({"nets": results, "bars_met": not failed}, sort_keys=True))
     elif not quiet:
@@ -161,11 +159,6 @@ def pretrain(
     if failed:
         typer.echo("anc pretrain: bar not met: " + "; ".join(failed), err=True)
         raise typer.Exit(1)
-
-
-def _failed_bars(summary: dict[str, Any]) -> list[Bar]:
-    return [Bar(name, b["value"], b["threshold"], b["at_least"], b["unit"])
-            for name, b in summary["bars"].items() if not b["met"]]
 
 
 @app.command(epilog="Examples: anc record --bot low --seed 1 --out traces/low.h5 ; "

@@ -98,6 +98,7 @@ class NeuralController:
         self.flop5 = NFlop(_flop(5, cfg.flop_period), _flop5_weights(cfg))
         self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
         self.timing_state = np.eye(n)[0]
+        self.wave = forward(self.wave_net, self.timing_state)  # changes only with the timing
         self.outputs = np.full(n, 0.5)
         self._straight = np.full(n, 0.5)
         self.last: ControllerTick | None = None
@@ -111,7 +112,8 @@ class NeuralController:
         if five.state == WAVE and three.cycle_end and three.state >= 0:
             command = np.eye(3)[three.state]
             self.timing_state = timing.step(self.brain.timing, self.timing_state, command)
-        wave = forward(self.wave_net, self.timing_state)
+            self.wave = forward(self.wave_net, self.timing_state)
+        wave = self.wave
         if five.state == WAVE:
             self.outputs = wave
         elif five.state in (DEFAULT, -1):

@@ -55,17 +55,33 @@ class EvolveRequest:
 Progress = Callable[[ClimbState, float], None]
 
 
+def load_problem(trace_path: Path, weights_dir: Path, controller: ControllerConfig,
+                 seed: int) -> tuple[Problem, list[InputRef]]:
+    """The problem of a run (trace, nets, wiring, seed) and the provenance of its inputs."""
+    trace = read_trace(trace_path)
+    brain, weight_refs = load_brain(weights_dir, trace.world)
+    problem = Problem(trace=trace, brain=brain, controller=controller, seed=seed)
+    return problem, [input_ref(trace_path), *weight_refs]
+
+
+def layout_of(problem: Problem) -> GeneLayout:
+    return GeneLayout.for_robot(problem.trace.world.n_joints, problem.brain.wave.sizes[1])
+
+
+def initial_of(problem: Problem) -> np.ndarray:
+    """The run's initial chromosome (SPEC §6), from its seed's "initial" stream."""
+    return initial_chromosome(layout_of(problem), problem.brain.wave.weights[0],
+                              stream(problem.seed, "initial"))
+
+
 def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:
     """Run (or resume) an evolution; returns the summary written into the artefact."""
-    trace = read_trace(request.trace)
-    brain, weight_refs = load_brain(request.weights_dir, trace.world)
-    inputs = [input_ref(request.trace), *weight_refs]
-    problem = Problem(trace=trace, brain=brain, controller=request.controller, seed=request.seed)
-    layout = GeneLayout.for_robot(trace.world.n_joints, brain.wave.sizes[1])
+    problem, inputs = load_problem(request.trace, request.weights_dir, request.controller,
+                                   request.seed)
+    trace, layout = problem.trace, layout_of(problem)
     record = _resumable(request, inputs) if request.resume and request.out.exists() else None
     if record is None:
-        initial = initial_chromosome(layout, brain.wave.weights[0],
-                                     stream(request.seed, "initial"))
+        initial = initial_of(problem)
         first = evaluate(problem, initial, 0)
         state, elapsed = ClimbState.start(initial, first, request.evolve.selection), 0.0
     else:
@@ -92,14 +108,13 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
 
 def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reasons: list[str],
              rate: float) -> dict[str, Any]:
-    fitness = np.array(state.history_fitness)
     return {
         "best_fitness": state.parent_fitness,
         "best_score": state.parent_score,
         "selection": request.evolve.selection,
         "best_index": state.parent_index,
         "won": state.history_outcome[-1] == "won",
-        "initial_fitness": float(fitness[0]),
+        "initial_fitness": state.history_fitness[0],
         "initial_won": state.history_outcome[0] == "won",
         "evaluations": state.evaluations,
         "accepted": state.accepted,
@@ -147,6 +162,7 @@ class EvolvedReplay:
     index: int  # the evaluation index (names the noise stream)
     stored_fitness: float | None  # what evolve measured, when replaying on the run's own trace
     inputs: list[InputRef]
+    trace_path: Path
 
 
 def evolved_replay(artefact: Path, trace_path: Path | None = None,
@@ -165,7 +181,8 @@ def evolved_replay(artefact: Path, trace_path: Path | None = None,
     problem = Problem(trace=trace, brain=brain, controller=record.controller, seed=record.seed)
     return EvolvedReplay(problem=problem, genes=genes, index=index,
                          stored_fitness=fitness if on_own_trace else None,
-                         inputs=[input_ref(artefact), input_ref(trace_path), *weight_refs])
+                         inputs=[input_ref(artefact), input_ref(trace_path), *weight_refs],
+                         trace_path=trace_path)
 
 
 def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None,

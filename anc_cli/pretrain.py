@@ -94,23 +94,10 @@ def _pretrain(name: str, cfg: WorldConfig, seed: int, progress: Progress | None)
     if name == "timing":
         return timing.pretrain(recipe, rng, iterations)
     if name == "wave":
-        return wave.pretrain(recipe, rng, _restart_progress(iterations, recipe.restarts))
+        return wave.pretrain(recipe, rng, iterations)
     contacts = contact_sets(cfg, recipe.contacts, recipe.held_out, seed, report("contacts"))
     module = position if name == "position" else presence
     return module.pretrain(recipe, contacts, rng, iterations)
-
-
-def _restart_progress(progress, restarts: int):
-    """Turn per-restart iteration counts into one count over all restarts."""
-    state = {"restart": 0, "last": 0}
-
-    def wrapped(done: int, total: int, loss: float) -> None:
-        if done < state["last"]:
-            state["restart"] += 1
-        state["last"] = done
-        progress(state["restart"] * total + done, restarts * total, loss)
-
-    return wrapped
 
 
 # ------------------------------------------------------------------ artefacts

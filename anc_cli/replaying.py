@@ -51,7 +51,7 @@ def replay_evolved(artefact: Path, trace_path: Path | None = None,
     recorder = TrajectoryRecorder(controller)
     result = replay(chosen.problem.trace, controller, recorder)
     summary = dict(result.summary(), controller="anc", artefact=str(artefact),
-                   trace=chosen.inputs[1].path, evaluation=chosen.index,
+                   trace=str(chosen.trace_path), evaluation=chosen.index,
                    stored_fitness=chosen.stored_fitness,
                    **behaviour_figures(recorder.arrays(), result.release_tick))
     config = {"evaluation": chosen.index, "accepted": accepted,

@@ -13,10 +13,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import numpy as np
-
 from anc_cli.config import ControllerConfig
-from anc_cli.controller import load_brain
 from anc_cli.evolve import (
     ClimbState,
     Evaluator,
@@ -26,10 +23,8 @@ from anc_cli.evolve import (
     StopRule,
     evaluate,
     run,
-    stream,
 )
-from anc_cli.genome import GeneLayout, initial_chromosome
-from anc_cli.traces import read_trace
+from anc_cli.experiment import initial_of, load_problem
 from anc_cli.world.world import World
 
 ROOT = Path(__file__).parent.parent
@@ -37,18 +32,12 @@ EVALUATIONS = 12
 
 
 def problem() -> Problem:
-    trace = read_trace(ROOT / "traces" / "low.h5")
-    brain, _ = load_brain(ROOT / "tests" / "golden", trace.world)
-    return Problem(trace=trace, brain=brain, controller=ControllerConfig(), seed=0)
-
-
-def initial(p: Problem) -> np.ndarray:
-    return initial_chromosome(GeneLayout.for_robot(), p.brain.wave.weights[0],
-                              stream(0, "initial"))
+    return load_problem(ROOT / "traces" / "low.h5", ROOT / "tests" / "golden",
+                        ControllerConfig(), seed=0)[0]
 
 
 def evaluations_per_second(p: Problem, workers: int) -> float:
-    genes = initial(p)
+    genes = initial_of(p)
     state = ClimbState.start(genes, evaluate(p, genes, 0), "rise")
     with Evaluator(p, workers) as evaluator:
         evaluator.map(HillClimber(EvolveConfig(), state, 0).ask())  # warm the pool up
@@ -58,7 +47,7 @@ def evaluations_per_second(p: Problem, workers: int) -> float:
 
 
 def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
-    genes = initial(p)
+    genes = initial_of(p)
     start = time.perf_counter()
     result = evaluate(p, genes, 0)
     full = time.perf_counter() - start

@@ -63,8 +63,9 @@ def pretrain(recipe: WaveRecipe, rng: np.random.Generator,
     """Train from ``restarts`` seeded starts, keep the one with the smallest worst error."""
     x, target = dataset(recipe)
     best, best_error, errors = None, np.inf, []
-    for _ in range(recipe.restarts):
-        result = train(init_mlp(recipe.sizes, rng), x, target, recipe.train, progress)
+    for restart in range(recipe.restarts):
+        result = train(init_mlp(recipe.sizes, rng), x, target, recipe.train,
+                       _over_restarts(progress, restart, recipe.restarts))
         error = float(np.max(np.abs(forward(result.net, x) - target)))
         errors.append(error)
         if error < best_error:
@@ -75,3 +76,10 @@ def pretrain(recipe: WaveRecipe, rng: np.random.Generator,
     figures = {"mean_abs_error": mean_error, "restart_max_errors": errors,
                "iterations": best.iterations}
     return Pretrained("wave", best.net, best.loss, recipe.to_dict(), bars, figures)
+
+
+def _over_restarts(progress: ProgressFn | None, restart: int, restarts: int) -> ProgressFn | None:
+    """Report one restart's iterations as part of the count over all restarts."""
+    if progress is None:
+        return None
+    return lambda done, total, loss: progress(restart * total + done, restarts * total, loss)
