@@ -21,7 +21,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -32,6 +31,7 @@ import h5py
 import numpy as np
 
 from anc_cli import __version__
+from anc_cli.atomic import atomic_path
 
 ROOT_ATTRS = ("anc_kind", "anc_schema", "anc_version", "created_utc", "config", "seed", "inputs")
 
@@ -172,21 +172,10 @@ def write_artefact(
     missing = [name for name in spec.required if name not in datasets]
     if missing:
         raise ValueError(f"{kind} artefact lacks required datasets {missing}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        with h5py.File(tmp, "w") as fh:
-            _write_root(fh, kind, spec.schema, config, seed, inputs, meta, summary)
-            for name, value in datasets.items():
-                fh.create_dataset(name, data=_as_array(value), track_times=False)
-        _fsync(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as fh:
+        _write_root(fh, kind, spec.schema, config, seed, inputs, meta, summary)
+        for name, value in datasets.items():
+            fh.create_dataset(name, data=_as_array(value), track_times=False)
     return path
 
 
@@ -212,17 +201,6 @@ def _as_array(value: Any) -> np.ndarray:
     if array.dtype.kind == "U":
         return array.astype(h5py.string_dtype())
     return array
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _fsync(path: Path) -> None:
-    with open(path, "rb") as fh:
-        os.fsync(fh.fileno())
 
 
 # ---------------------------------------------------------------------------------------------

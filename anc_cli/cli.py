@@ -19,6 +19,7 @@ from typer._click.exceptions import ClickException, NoArgsIsHelpError
 from typer.core import TyperGroup
 
 from anc_cli import __version__, kinds  # noqa: F401  (kinds registers the artefact kinds)
+from anc_cli.animation import write_gif
 from anc_cli.artefacts import ArtefactError, check_inputs, describe, read_artefact
 from anc_cli.baselines import BASELINES
 from anc_cli.bots import BOTS, record_bot
@@ -29,12 +30,14 @@ from anc_cli.cli_render import (
     render_summary,
     stage_progress,
 )
+from anc_cli.cli_view import play_trajectory
 from anc_cli.config import WorldConfig
 from anc_cli.evolve import EvolveConfig, StopRule
 from anc_cli.experiment import EvolveRequest, evolve_experiment
 from anc_cli.pretrain import NETS, pretrain_net, summary_of, write_weights
 from anc_cli.replay import write_trajectory
 from anc_cli.replaying import replay_baseline, replay_evolved
+from anc_cli.scene import trajectory_scenes, view_box
 from anc_cli.traces import write_trace
 
 
@@ -250,12 +253,25 @@ def replay(
     = None,
     out: Annotated[Path | None, typer.Option("--out", help="Trajectory artefact to write.")]
     = None,
+    view: Annotated[bool, typer.Option(
+        "--view", help="Show the replay live in the terminal (Braille picture).")] = False,
+    speed: Annotated[float, typer.Option(
+        "--speed", min=0.01, help="With --view: playback speed (1 = real time).")] = 1.0,
+    gif: Annotated[Path | None, typer.Option("--gif", help="Write an animated GIF here.")]
+    = None,
+    gif_fps: Annotated[int, typer.Option("--gif-fps", min=1, max=60,
+                                         help="Frames per second of the GIF.")] = 20,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Re-simulate a trace with an evolved robot or a baseline -> a trajectory artefact."""
+    """Re-simulate a trace with an evolved robot or a baseline -> a trajectory artefact.
+
+    --view plays it in the terminal, --gif writes an animation (no display needed).
+    """
     if artefact is not None and baseline is not None:
         raise CliError("give an evolution artefact or --baseline, not both")
+    if view and not sys.stderr.isatty():
+        raise CliError("--view needs a terminal on stderr")
     if artefact is None:
         name = baseline or "straight"
         if trace_path is None:
@@ -268,6 +284,13 @@ def replay(
     if out is not None:
         write_trajectory(out, played.recorder, played.result, played.trace, played.name,
                          seed=played.seed, inputs=played.inputs, extra_config=played.config)
+    arrays, world_cfg = played.recorder.arrays(), played.trace.world
+    if gif is not None:
+        every = max(1, round(1.0 / (gif_fps * world_cfg.control_dt)))
+        write_gif(gif, trajectory_scenes(arrays, world_cfg, every), view_box(world_cfg),
+                  every * world_cfg.control_dt)
+    if view:
+        play_trajectory(arrays, world_cfg, played.result.outcome, speed)
     _report(played.summary, as_json, quiet)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from pathlib import Path
 
@@ -11,6 +12,9 @@ from typer.testing import CliRunner
 
 from anc_cli import kinds  # noqa: F401  (registers the kinds)
 from anc_cli.artefacts import write_artefact
+from anc_cli.traces import read_trace, write_trace
+
+ROOT = Path(__file__).parent.parent
 
 SAMPLE_DATASETS = {
     "weights": {"net/W0": np.eye(3), "net/b0": np.zeros(3), "train/loss": np.linspace(1, 0, 5)},
@@ -61,3 +65,12 @@ def pretrained(tmp_path_factory) -> tuple[Path, object]:
     result = CliRunner().invoke(app, ["pretrain", "all", "--seed", "0", "--out-dir", str(out),
                                       "--json", "--quiet"])
     return out, result
+
+
+@pytest.fixture(scope="session")
+def short_trace(tmp_path_factory) -> Path:
+    """The shipped low trace cut to 3 s after the release: a quick game."""
+    trace = read_trace(ROOT / "traces" / "low.h5")
+    end = trace.release_tick + 180
+    cut = dataclasses.replace(trace, move=trace.move[:end], bend=trace.bend[:end])
+    return write_trace(tmp_path_factory.mktemp("traces") / "short.h5", cut, seed=1)

@@ -195,7 +195,7 @@ def test_interrupt_mid_write_keeps_previous_file(make_artefact, tmp_path, monkey
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("anc_cli.artefacts._fsync", interrupted)
+    monkeypatch.setattr("anc_cli.atomic._fsync", interrupted)
     with pytest.raises(KeyboardInterrupt):
         write_artefact(path, "trace", SAMPLE_DATASETS["trace"], config={}, seed=2)
     assert path.read_bytes() == before

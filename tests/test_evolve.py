@@ -35,15 +35,6 @@ ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
 
 
-@pytest.fixture(scope="module")
-def short_trace(tmp_path_factory) -> Path:
-    """The shipped low trace cut to 3 s after the release: a quick game."""
-    trace = read_trace(ROOT / "traces" / "low.h5")
-    end = trace.release_tick + 180
-    cut = dataclasses.replace(trace, move=trace.move[:end], bend=trace.bend[:end])
-    return write_trace(tmp_path_factory.mktemp("traces") / "short.h5", cut, seed=1)
-
-
 def evolve_args(trace: Path, out: Path, *extra: str) -> list[str]:
     return ["evolve", "--trace", str(trace), "--weights-dir", str(GOLDEN), "--out", str(out),
             "--quiet", "--json", *extra]

@@ -1,0 +1,106 @@
+"""The world live in the terminal (rich): ``anc replay --view`` and the interactive recorder.
+
+The picture is the library's Braille canvas (:mod:`anc_cli.canvas`), coloured by layer, with a
+status line under it. Frames are paced to the world's clock (times ``speed``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+
+from rich.console import Console, Group
+from rich.live import Live
+from rich.text import Text
+
+from anc_cli.canvas import Cell, draw_scene
+from anc_cli.config import WorldConfig
+from anc_cli.scene import Box, Scene, scene_of, view_box
+
+STYLES = ("", "grey50", "bold blue", "bold red", "bold yellow")  # by canvas layer
+LEGEND = "[red]robot[/red]  [blue]human wall[/blue]  [yellow]ball[/yellow]"
+
+
+def picture(cells: list[list[Cell]]) -> Text:
+    """Canvas cells as coloured text."""
+    text = Text(no_wrap=True, overflow="crop")
+    for r, row in enumerate(cells):
+        if r:
+            text.append("\n")
+        for cell in row:
+            text.append(cell.char, STYLES[cell.layer] if cell.char != " " else "")
+    return text
+
+
+def canvas_size(console: Console, box: Box, status_lines: int = 3) -> tuple[int, int]:
+    """Columns and rows of a picture of ``box`` that fits the terminal, dots about square."""
+    rows = max(8, min(console.size.height - status_lines - 1, 60))
+    cols = round(rows * 2 * box.width / box.height)  # a cell: 2 x 4 dots, twice as tall as wide
+    cols = max(10, min(cols, console.size.width - 1))
+    return cols, rows
+
+
+class LiveView:
+    """A rich Live region showing one scene and a status line at a time."""
+
+    def __init__(self, live: Live, box: Box, cols: int, rows: int) -> None:
+        self.live, self.box, self.cols, self.rows = live, box, cols, rows
+
+    def show(self, scene: Scene, status: str) -> None:
+        cells = draw_scene(scene, self.box, self.cols, self.rows)
+        self.live.update(Group(picture(cells), Text.from_markup(status), Text.from_markup(LEGEND)),
+                         refresh=True)
+
+
+@contextmanager
+def live_view(box: Box, console: Console | None = None) -> Iterator[LiveView]:
+    """A live view on ``console`` (stderr by default, so stdout stays for results)."""
+    console = console or Console(stderr=True)
+    cols, rows = canvas_size(console, box)
+    with Live(console=console, auto_refresh=False, transient=False,
+              vertical_overflow="crop") as live:
+        yield LiveView(live, box, cols, rows)
+
+
+def play(scenes: Iterable[tuple[Scene, str]], box: Box, speed: float = 1.0,
+         console: Console | None = None) -> None:
+    """Show each (scene, status) at its scene time divided by ``speed``, in real time."""
+    start = time.monotonic()
+    with live_view(box, console) as view:
+        first: float | None = None
+        for scene, status in scenes:
+            first = scene.time if first is None else first
+            delay = (scene.time - first) / speed - (time.monotonic() - start)
+            if delay > 0:
+                time.sleep(delay)
+            view.show(scene, status)
+
+
+BEHAVIOURS = {-1: "-", 0: "1 default", 1: "2 hold", 2: "3 wave", 3: "4 hold", 4: "5 hold"}
+COMMANDS = {-1: "-", 0: "left", 1: "stop", 2: "right"}
+
+
+def trajectory_status(arrays: dict, t: int, outcome: str | None) -> str:
+    """The status line of a replay at tick ``t``: time, ball height, behaviour, command."""
+    line = (f"t {arrays['time'][t]:6.2f} s   ball {arrays['ball/position'][t][1]:5.2f} m")
+    if "controller/behaviour" in arrays:
+        line += (f"   5-flop {BEHAVIOURS[int(arrays['controller/behaviour'][t])]}"
+                 f"   3-flop {COMMANDS[int(arrays['controller/command'][t])]}")
+    if t == len(arrays["time"]) - 1:
+        line += f"   [bold]{outcome or 'time up'}[/bold]"
+    return line
+
+
+def play_trajectory(arrays: dict, cfg: WorldConfig, outcome: str | None, speed: float = 1.0,
+                    fps: float = 30.0) -> None:
+    """Play a recorded trajectory in the terminal at ``speed`` times real time."""
+    ticks = len(arrays["time"])
+    every = max(1, round(speed / (fps * cfg.control_dt)))
+    frames = [*range(0, ticks, every)]
+    if frames[-1] != ticks - 1:
+        frames.append(ticks - 1)
+    scenes = ((scene_of(arrays["robot/poses"][t], arrays["wall/poses"][t],
+                        arrays["ball/position"][t], arrays["time"][t], cfg),
+               trajectory_status(arrays, t, outcome)) for t in frames)
+    play(scenes, view_box(cfg), speed)
