@@ -27,6 +27,7 @@ from anc_cli.cli_render import (
     evolve_progress,
     render_info,
     render_pretrain,
+    render_report,
     render_summary,
     stage_progress,
 )
@@ -294,10 +295,31 @@ def replay(
     _report(played.summary, as_json, quiet)
 
 
-@app.command(context_settings=STAGE_STUB, epilog="Example: anc report artefacts/")
-def report() -> None:
-    """Turn a folder of artefacts into report.md, index.html and figures."""
-    _not_yet("report", 6)
+@app.command(epilog="Examples: anc report ; anc report artefacts/paper --out /tmp/paper-report "
+             "--json")
+def report(
+    folder: Annotated[Path, typer.Argument(help="Folder of artefacts (nets, runs, replays).")]
+    = Path("artefacts"),
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Folder for report.md, index.html and the PNGs (default: FOLDER/report).")]
+    = None,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Turn a folder of artefacts into report.md, index.html and figures.
+
+    Figures: fitness against accepted mutations, ball height over time (evolved robots and
+    baselines), a kymograph of the muscle commands, 5-flop state occupancy, the intrinsic share
+    of activity, pretraining curves and bars; a table sets the experiments against the paper's
+    findings.
+    """
+    from anc_cli.report.document import build_report  # matplotlib: 0.5 s, only when needed
+
+    made = build_report(folder, out if out is not None else folder / "report")
+    if as_json:
+        typer.echo(json.dumps(made.summary(), sort_keys=True))
+    elif not quiet:
+        render_report(made.summary())
 
 
 @app.command(epilog="Examples: anc info artefacts/timing.h5 ; anc info traces/low.h5 --json")

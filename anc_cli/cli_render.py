@@ -17,6 +17,8 @@ from rich.progress import (
 )
 from rich.table import Table
 
+from anc_cli.report.table import COLUMNS, cell, verdict
+
 stdout = Console(highlight=False, soft_wrap=True)
 stderr = Console(stderr=True, highlight=False)
 
@@ -54,6 +56,28 @@ def render_pretrain(results: dict[str, dict[str, Any]]) -> None:
     """Every pretrained net's bars (value, bar, met) and the time it took."""
     stdout.print(_bars_table("pretrain", {name: r["bars"] for name, r in results.items()},
                              {name: r["seconds"] for name, r in results.items()}))
+
+
+def render_report(summary: dict[str, Any]) -> None:
+    """The experiments and the paper's findings as tables, then where the report went."""
+    rows = summary["experiments"]
+    columns = [c for c in COLUMNS if c != "experiment" and any(c in row for row in rows)]
+    table = Table(title="experiments", title_justify="left")
+    for column in ("trace", *columns):
+        table.add_column(COLUMNS.get(column, column), overflow="fold")
+    for row in rows:
+        table.add_row(row["trace"], *(cell(row.get(c)) for c in columns))
+    stdout.print(table)
+    verdicts = Table(title="the paper's findings", title_justify="left")
+    for column in ("finding", "measured here", "verdict"):
+        verdicts.add_column(column, overflow="fold")
+    colour = {True: "green", False: "red", None: "yellow"}
+    for f in summary["findings"]:
+        verdicts.add_row(f["claim"], f["measured"],
+                         f"[{colour[f['holds']]}]{verdict(f['holds'])}[/]")
+    stdout.print(verdicts)
+    stdout.print(f"report: {summary['out']}/index.html and report.md, "
+                 f"{len(summary['figures'])} figures")
 
 
 class StageProgress:

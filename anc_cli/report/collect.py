@@ -1,0 +1,118 @@
+"""Find and sort the artefacts of a pipeline folder: nets, evolution runs and replays.
+
+Experiments are keyed by their trace's file stem (``low``, ``high``): an evolution run by the
+trace it was evolved on, a trajectory by its ``trace`` input. Everything the report shows is
+computed here from the artefacts, so the figures, the tables and ``--json`` agree.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from anc_cli import kinds
+from anc_cli.analysis import behaviour_figures
+from anc_cli.artefacts import Artefact, ArtefactError, read_artefact
+from anc_cli.controller import DEFAULT, MODULES, WAVE
+
+EXPERIMENTS = {"high": "Experiment 1: high-activity human",
+               "low": "Experiment 2: low-activity human"}
+TOUCH = 0.5  # presence p above which the ball counts as touching
+
+
+@dataclass
+class Replay:
+    """One trajectory artefact and the figures of it."""
+
+    artefact: Artefact
+    trace: str  # trace stem
+    controller: str  # anc, straight, wave
+
+    @property
+    def arrays(self) -> dict[str, np.ndarray]:
+        return self.artefact.datasets
+
+    @property
+    def release_tick(self) -> int:
+        return int(self.artefact.summary.get("release_tick") or 0)
+
+    @property
+    def figures(self) -> dict:
+        return dict(self.artefact.summary, **behaviour_figures(self.arrays, self.release_tick))
+
+
+@dataclass
+class Collection:
+    """The artefacts of one folder, sorted by kind and experiment."""
+
+    folder: Path
+    nets: dict[str, Artefact] = field(default_factory=dict)
+    evolutions: dict[str, Artefact] = field(default_factory=dict)  # trace stem -> run
+    replays: dict[str, list[Replay]] = field(default_factory=dict)  # trace stem -> replays
+
+    def evolved_replay(self, trace: str) -> Replay | None:
+        return next((r for r in self.replays.get(trace, []) if r.controller == "anc"), None)
+
+    @property
+    def experiments(self) -> list[str]:
+        """Trace stems with a run or a replay, the paper's order first."""
+        found = set(self.evolutions) | set(self.replays)
+        return [t for t in EXPERIMENTS if t in found] + sorted(found - set(EXPERIMENTS))
+
+
+def collect(folder: os.PathLike | str) -> Collection:
+    """Read every ``*.h5`` directly in ``folder`` (ArtefactError on a bad one)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ArtefactError(folder, "is not a folder")
+    found = Collection(folder)
+    for path in sorted(folder.glob("*.h5")):
+        _add(found, read_artefact(path))
+    return found
+
+
+def _add(found: Collection, artefact: Artefact) -> None:
+    if artefact.kind == kinds.WEIGHTS.kind:
+        found.nets[str(artefact.config.get("net"))] = artefact
+    elif artefact.kind == kinds.EVOLUTION.kind:
+        found.evolutions[Path(str(artefact.summary.get("trace", artefact.path.stem))).stem] = \
+            artefact
+    elif artefact.kind == kinds.TRAJECTORY.kind:
+        trace = next((Path(ref.path).stem for ref in artefact.inputs if ref.kind == "trace"), "?")
+        replay = Replay(artefact, trace, str(artefact.config.get("controller", "?")))
+        found.replays.setdefault(trace, []).append(replay)
+
+
+def flop5_occupancy(replay: Replay) -> dict[str, np.ndarray]:
+    """Share of ticks in each 5-flop state (5,), with the ball touching and without it.
+
+    Counted over ticks after the first cycle; ``touching`` is p > 0.5. A side with no tick is
+    all zeros."""
+    arrays = replay.arrays
+    behaviour = arrays["controller/behaviour"]
+    touching = arrays["controller/presence"] > TOUCH
+    started = behaviour >= 0
+    shares = {}
+    for name, mask in (("touching", started & touching), ("no ball", started & ~touching)):
+        count = int(mask.sum())
+        shares[name] = (np.bincount(behaviour[mask], minlength=5)[:5] / count if count
+                        else np.zeros(5))
+    return shares
+
+
+def activity_totals(replay: Replay) -> dict[str, float]:
+    """Each module's summed activity over the whole replay."""
+    return {m: float(np.sum(replay.arrays[f"controller/activity/{m}"])) for m in MODULES}
+
+
+def default_share_without_ball(replay: Replay) -> float:
+    """Share of the no-ball ticks in state 1 (the default mode)."""
+    return float(flop5_occupancy(replay)["no ball"][DEFAULT])
+
+
+def wave_share_touching(replay: Replay) -> float:
+    """Share of the ball-touching ticks in state 3 (the wave)."""
+    return float(flop5_occupancy(replay)["touching"][WAVE])

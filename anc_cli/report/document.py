@@ -1,0 +1,102 @@
+"""``report.md`` and ``index.html`` from the collected numbers and the drawn figures."""
+
+from __future__ import annotations
+
+import html
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from anc_cli.atomic import write_text
+from anc_cli.report.collect import Collection, collect
+from anc_cli.report.figures import FIGURES, draw_all
+from anc_cli.report.findings import Finding, experiment_rows, findings
+from anc_cli.report.table import COLUMNS, cell, md, verdict
+
+
+@dataclass
+class Report:
+    """What ``anc report`` made: the numbers, the findings and the files."""
+
+    folder: Path
+    out: Path
+    experiments: list[dict[str, Any]]
+    findings: list[Finding]
+    figures: dict[str, str]  # key -> PNG name in ``out``
+
+    def summary(self) -> dict[str, Any]:
+        return {"folder": str(self.folder), "out": str(self.out),
+                "experiments": self.experiments,
+                "findings": [asdict(f) for f in self.findings],
+                "figures": self.figures,
+                "files": ["report.md", "index.html", *self.figures.values()]}
+
+
+def build_report(folder: os.PathLike | str, out: os.PathLike | str) -> Report:
+    """Collect ``folder``'s artefacts, draw the figures into ``out``, write both documents."""
+    found = collect(folder)
+    out = Path(out)
+    report = Report(Path(folder), out, experiment_rows(found), findings(found),
+                    draw_all(found, out))
+    write_text(out / "report.md", markdown(report, found))
+    write_text(out / "index.html", page(report, found))
+    return report
+
+
+def _columns(rows: list[dict[str, Any]]) -> list[str]:
+    return [c for c in COLUMNS if any(c in row for row in rows)]
+
+
+def markdown(report: Report, found: Collection) -> str:
+    """The report as Markdown (figures as relative image links)."""
+    lines = ["# anc report", "", f"Artefacts from `{report.folder}`: {len(found.nets)} nets, "
+             f"{len(found.evolutions)} evolution runs, "
+             f"{sum(len(v) for v in found.replays.values())} replays.", "", "## Experiments", ""]
+    columns = _columns(report.experiments)
+    lines += ["| " + " | ".join(md(COLUMNS[c]) for c in columns) + " |",
+              "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(cell(row.get(c)) for c in columns) + " |"
+              for row in report.experiments]
+    lines += ["", "## The paper's findings", "", "| finding | measured here | verdict |",
+              "|---|---|---|"]
+    lines += [f"| {md(f.claim)} | {md(f.measured)} | {verdict(f.holds)} |"
+              for f in report.findings]
+    lines += ["", "## Figures", ""]
+    for key, name in report.figures.items():
+        lines += [f"### {FIGURES[key][0]}", "", f"![{FIGURES[key][0]}]({name})", ""]
+    return "\n".join(lines)
+
+
+def page(report: Report, found: Collection) -> str:
+    """The report as one HTML page (figures as relative <img> links)."""
+    e = html.escape
+    columns = _columns(report.experiments)
+    head = "".join(f"<th>{e(COLUMNS[c])}</th>" for c in columns)
+    body = "".join("<tr>" + "".join(f"<td>{e(cell(row.get(c)))}</td>" for c in columns)
+                   + "</tr>" for row in report.experiments)
+    finding_rows = "".join(
+        f"<tr class='{verdict(f.holds).replace(' ', '-')}'><td>{e(f.claim)}</td>"
+        f"<td>{e(f.measured)}</td><td>{e(verdict(f.holds))}</td></tr>"
+        for f in report.findings)
+    figures = "".join(f"<figure><img src='{e(name)}' alt='{e(FIGURES[key][0])}'>"
+                      f"<figcaption>{e(FIGURES[key][0])}</figcaption></figure>"
+                      for key, name in report.figures.items())
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>anc report</title>
+<style>
+body {{ font-family: sans-serif; max-width: 1250px; margin: 2em auto; color: #222; }}
+table {{ border-collapse: collapse; margin: 1em 0; }}
+td, th {{ border: 1px solid #ccc; padding: 4px 8px; text-align: left; font-size: 14px; }}
+tr.reproduced td:last-child {{ color: #070; }} tr.not-reproduced td:last-child {{ color: #a00; }}
+figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }} figcaption {{ color: #555; }}
+</style></head><body>
+<h1>anc report</h1>
+<p>Artefacts from <code>{e(str(report.folder))}</code>: {len(found.nets)} nets,
+{len(found.evolutions)} evolution runs, {sum(len(v) for v in found.replays.values())} replays.</p>
+<h2>Experiments</h2><table><tr>{head}</tr>{body}</table>
+<h2>The paper's findings</h2>
+<table><tr><th>finding</th><th>measured here</th><th>verdict</th></tr>{finding_rows}</table>
+<h2>Figures</h2>{figures}
+</body></html>
+"""

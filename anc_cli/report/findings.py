@@ -1,0 +1,130 @@
+"""The numbers of each experiment, and the paper's findings (section 8) set against them.
+
+Every figure comes from the artefacts (:mod:`anc_cli.report.collect`); a finding whose artefacts
+are missing is reported as not measured rather than guessed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from anc_cli.report.collect import (
+    EXPERIMENTS,
+    Collection,
+    default_share_without_ball,
+    wave_share_touching,
+)
+
+MARKEDLY_LESS = 2 / 3  # "markedly less wave": at most this fraction of the low robot's
+INTRINSIC_RANGE = (0.6, 0.8)  # the paper's "dark energy" share
+MIN_TICKS = 60  # fewer no-ball ticks than this (1 s) measure nothing
+
+
+@dataclass(frozen=True)
+class Finding:
+    claim: str  # what the paper found
+    measured: str  # what this folder shows
+    holds: bool | None  # None: not measured here
+
+
+def experiment_rows(found: Collection) -> list[dict[str, Any]]:
+    """One row per experiment: the run's counts and the evolved robot's replay figures."""
+    rows = []
+    for trace in found.experiments:
+        row: dict[str, Any] = {"experiment": EXPERIMENTS.get(trace, trace), "trace": trace}
+        run = found.evolutions.get(trace)
+        if run is not None:
+            s = run.summary
+            row.update(evaluations=s.get("evaluations"), accepted=s.get("accepted"),
+                       best_fitness=s.get("best_fitness"),
+                       first_win_evaluation=s.get("first_win_evaluation"),
+                       initial_won=s.get("initial_won"), seconds=s.get("seconds"))
+        replay = found.evolved_replay(trace)
+        if replay is not None:
+            f = replay.figures
+            row.update(outcome=f.get("outcome") or "time up", rise_m=f.get("rise_m"),
+                       ticks=f.get("ticks"), wave_activity=f.get("wave_activity"),
+                       wave_share=f.get("wave_share"), intrinsic_share=f.get("intrinsic_share"))
+        for base in found.replays.get(trace, []):
+            if base.controller != "anc":
+                row[f"{base.controller}_outcome"] = base.artefact.summary.get("outcome") or \
+                    "time up"
+        rows.append(row)
+    return rows
+
+
+def findings(found: Collection) -> list[Finding]:
+    """The paper's findings, each with what this folder measured."""
+    low, high = found.evolved_replay("low"), found.evolved_replay("high")
+    run_low = found.evolutions.get("low")
+    return [_lifts_out(low, run_low), _high_rises(high), _less_wave(low, high),
+            _default_mode(low, high), _ball_starts_wave(low, high), _dark_energy(low, high)]
+
+
+def _lifts_out(low, run_low) -> Finding:
+    claim = "Low-activity human: the evolved robot lifts the ball out (the initial one cannot)"
+    if low is None:
+        return Finding(claim, "no replay of the low-trace robot", None)
+    f = low.figures
+    initial = run_low.summary.get("initial_won") if run_low is not None else None
+    first = run_low.summary.get("first_win_evaluation") if run_low is not None else None
+    text = (f"{f.get('outcome') or 'time up'} after {f['ticks']} ticks, rise {f['rise_m']:.2f} m;"
+            f" initial robot won: {initial}; first win at evaluation {first}")
+    return Finding(claim, text, bool(f.get("won")) and initial is False)
+
+
+def _high_rises(high) -> Finding:
+    claim = "High-activity human: the ball still rises"
+    if high is None:
+        return Finding(claim, "no replay of the high-trace robot", None)
+    f = high.figures
+    return Finding(claim, f"{f.get('outcome') or 'time up'}, rise {f['rise_m']:.2f} m",
+                   f["rise_m"] > 0)
+
+
+def _less_wave(low, high) -> Finding:
+    claim = ("High-activity human: the robot stays upright with markedly less wave "
+             f"(here: at most {MARKEDLY_LESS:.0%} of the low robot's)")
+    if low is None or high is None:
+        return Finding(claim, "needs both evolved replays", None)
+    lo, hi = low.figures, high.figures
+    ratio = hi["wave_activity"] / lo["wave_activity"] if lo["wave_activity"] else float("inf")
+    text = (f"mean |u - 0.5| {hi['wave_activity']:.3f} vs {lo['wave_activity']:.3f} "
+            f"(ratio {ratio:.2f}); state-3 share {hi['wave_share']:.2f} vs {lo['wave_share']:.2f}")
+    return Finding(claim, text, ratio <= MARKEDLY_LESS
+                   and hi["wave_share"] <= MARKEDLY_LESS * lo["wave_share"])
+
+
+def _default_mode(low, high) -> Finding:
+    claim = "With no ball, the default state 1 wins most 5-flop cycles"
+    replays = [r for r in (low, high) if r is not None]
+    no_ball = sum(int((r.arrays["controller/presence"] <= 0.5).sum()) for r in replays)
+    if no_ball < MIN_TICKS:
+        return Finding(claim, f"only {no_ball} no-ball ticks in these replays (the ball touches "
+                       "the robot throughout); measured in tests/test_controller.py", None)
+    shares = [default_share_without_ball(r) for r in replays]
+    return Finding(claim, f"state 1 share of no-ball ticks: {', '.join(f'{s:.2f}' for s in shares)}"
+                   f" ({no_ball} ticks)", min(shares) > 0.5)
+
+
+def _ball_starts_wave(low, high) -> Finding:
+    claim = "With the ball touching, state 3 (the wave) wins most cycles"
+    replays = [r for r in (low, high) if r is not None]
+    if not replays:
+        return Finding(claim, "no evolved replay", None)
+    shares = [wave_share_touching(r) for r in replays]
+    return Finding(claim, "state 3 share of ball-touching ticks: "
+                   + ", ".join(f"{s:.2f}" for s in shares), min(shares) > 0.5)
+
+
+def _dark_energy(low, high) -> Finding:
+    lo_bound, hi_bound = INTRINSIC_RANGE
+    claim = (f"'Dark energy': {lo_bound:.0%}-{hi_bound:.0%} of the controller's activity is "
+             "intrinsic (n-flops, timing)")
+    replays = [r for r in (low, high) if r is not None]
+    if not replays:
+        return Finding(claim, "no evolved replay", None)
+    shares = [r.figures["intrinsic_share"] for r in replays]
+    return Finding(claim, "intrinsic share " + ", ".join(f"{s:.0%}" for s in shares),
+                   all(lo_bound <= s <= hi_bound for s in shares))

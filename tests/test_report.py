@@ -1,0 +1,108 @@
+"""``anc report``: figures, report.md and index.html from a folder of small artefacts."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+from PIL import Image
+
+from anc_cli.cli import app
+from anc_cli.report.figures import FIGURES
+
+ROOT = Path(__file__).parent.parent
+GOLDEN = ROOT / "tests" / "golden"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def pipeline(short_trace, tmp_path_factory) -> Path:
+    """A small pipeline folder: the golden nets, a 4-mutant run on a short trace named
+    ``low``, its replay and both baselines' replays."""
+    from typer.testing import CliRunner
+
+    runner = CliRunner()
+    folder = tmp_path_factory.mktemp("pipeline")
+    for net in GOLDEN.glob("*.h5"):
+        shutil.copy(net, folder / net.name)
+    trace = shutil.copy(short_trace, folder.parent / "low.h5")
+    commands = [
+        ["evolve", "--trace", str(trace), "--weights-dir", str(folder), "--evaluations", "4",
+         "--workers", "1", "--out", str(folder / "evolved-low.h5"), "--quiet"],
+        ["replay", str(folder / "evolved-low.h5"), "--out", str(folder / "replay-low.h5"),
+         "--quiet"],
+        *[["replay", "--baseline", b, "--trace", str(trace), "--out",
+           str(folder / f"replay-low-{b}.h5"), "--quiet"] for b in ("straight", "wave")],
+    ]
+    for args in commands:
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+    return folder
+
+
+def test_report_writes_valid_figures_and_pages(runner, pipeline, tmp_path):
+    out = tmp_path / "report"
+    result = runner.invoke(app, ["report", str(pipeline), "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert set(summary["figures"]) == set(FIGURES)  # every figure: the folder has everything
+    for name in summary["figures"].values():
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE)
+        with Image.open(out / name) as image:
+            image.verify()
+    page = (out / "index.html").read_text()
+    referenced = re.findall(r"""(?:src|href)=['"]([^'"]+)['"]""", page)
+    assert sorted(referenced) == sorted(summary["figures"].values())
+    assert all((out / ref).is_file() for ref in referenced)
+    markdown = (out / "report.md").read_text()
+    assert all(f"]({name})" in markdown for name in summary["figures"].values())
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_report_names_the_experiment_and_the_findings(runner, pipeline, tmp_path):
+    result = runner.invoke(app, ["report", str(pipeline), "--out", str(tmp_path), "--json"])
+    summary = json.loads(result.output)
+    (row,) = summary["experiments"]
+    assert row["trace"] == "low" and row["evaluations"] == 4
+    assert row["straight_outcome"] and row["wave_outcome"]
+    assert 0.0 <= row["intrinsic_share"] <= 1.0 and 0.0 <= row["wave_activity"] <= 0.5
+    claims = [f["claim"] for f in summary["findings"]]
+    assert any("lifts the ball out" in c for c in claims)
+    high = [f for f in summary["findings"] if "markedly less" in f["claim"]][0]
+    assert high["holds"] is None  # no high-trace run in this folder: not measured, not guessed
+
+
+def test_report_table_on_stdout(runner, pipeline, tmp_path):
+    result = runner.invoke(app, ["report", str(pipeline), "--out", str(tmp_path)])
+    assert result.exit_code == 0
+    assert "experiments" in result.output and "paper's findings" in result.output
+
+
+def test_report_default_out_is_inside_the_folder(runner, pipeline):
+    result = runner.invoke(app, ["report", str(pipeline), "--quiet"])
+    assert result.exit_code == 0 and result.output == ""
+    assert (pipeline / "report" / "index.html").is_file()
+
+
+def test_report_of_an_empty_folder_has_no_figures(runner, tmp_path):
+    result = runner.invoke(app, ["report", str(tmp_path), "--out", str(tmp_path / "r"),
+                                 "--json"])
+    assert result.exit_code == 0
+    assert json.loads(result.output)["figures"] == {}
+
+
+def test_report_refuses_a_corrupt_artefact(runner, tmp_path):
+    (tmp_path / "broken.h5").write_bytes(b"not hdf5")
+    result = runner.invoke(app, ["report", str(tmp_path), "--out", str(tmp_path / "r")])
+    assert result.exit_code == 2
+    assert "broken.h5" in result.output and len(result.output.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()
+
+
+def test_report_refuses_a_missing_folder(runner, tmp_path):
+    result = runner.invoke(app, ["report", str(tmp_path / "nope")])
+    assert result.exit_code == 2 and "nope" in result.output
