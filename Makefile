@@ -26,7 +26,9 @@ PAPER_high := --accepted 5000
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
 
-all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS)
+REPORT := $(ART)/report/index.html
+
+all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(REPORT)
 
 # the pretrained nets, one file each (each net has its own random stream: same as `all`)
 $(NETS): $(ART)/%.h5: $(STAMP)
@@ -40,16 +42,22 @@ $(EVOLVED): $(ART)/evolved-%.h5: traces/%.h5 $(NETS)
 	mv $@.run $@
 
 $(EVOLVED_REPLAYS): $(ART)/replay-%.h5: $(ART)/evolved-%.h5
-	$(ANC) replay $< --out $@
+	$(ANC) replay $< --out $@ --gif $(ART)/replay-$*.gif
+
+# report.md, index.html and the figures from everything above
+$(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS)
+	$(ANC) report $(ART) --out $(ART)/report
 
 # the paper's budgets: hours on two cores (each run resumes if interrupted)
 paper: install
 	$(MAKE) ART=$(ART)/paper BUDGET_low="$(PAPER_low)" BUDGET_high="$(PAPER_high)" \
 		$(foreach t,low high,$(ART)/paper/evolved-$(t).h5 $(ART)/paper/replay-$(t).h5)
+	$(ANC) report $(ART)/paper --out $(ART)/paper/report
 
 # the golden weights the tests compare against (remake only on purpose, and say why)
 golden: install
 	$(ANC) pretrain all --seed 0 --out-dir tests/golden
+	$(BIN)/python tests/golden_trajectory.py
 
 # the shipped human traces (committed; `make traces` remakes them from the bots)
 traces: install

@@ -11,6 +11,7 @@ import pytest
 from PIL import Image
 
 from anc_cli.cli import app
+from anc_cli.pretrain import NETS
 from anc_cli.report.figures import FIGURES
 
 ROOT = Path(__file__).parent.parent
@@ -26,14 +27,14 @@ def pipeline(short_trace, tmp_path_factory) -> Path:
 
     runner = CliRunner()
     folder = tmp_path_factory.mktemp("pipeline")
-    for net in GOLDEN.glob("*.h5"):
-        shutil.copy(net, folder / net.name)
+    for net in NETS:
+        shutil.copy(GOLDEN / f"{net}.h5", folder / f"{net}.h5")
     trace = shutil.copy(short_trace, folder.parent / "low.h5")
     commands = [
         ["evolve", "--trace", str(trace), "--weights-dir", str(folder), "--evaluations", "4",
          "--workers", "1", "--out", str(folder / "evolved-low.h5"), "--quiet"],
         ["replay", str(folder / "evolved-low.h5"), "--out", str(folder / "replay-low.h5"),
-         "--quiet"],
+         "--gif", str(folder / "replay-low.gif"), "--gif-fps", "5", "--quiet"],
         *[["replay", "--baseline", b, "--trace", str(trace), "--out",
            str(folder / f"replay-low-{b}.h5"), "--quiet"] for b in ("straight", "wave")],
     ]
@@ -56,7 +57,8 @@ def test_report_writes_valid_figures_and_pages(runner, pipeline, tmp_path):
             image.verify()
     page = (out / "index.html").read_text()
     referenced = re.findall(r"""(?:src|href)=['"]([^'"]+)['"]""", page)
-    assert sorted(referenced) == sorted(summary["figures"].values())
+    assert summary["animations"] == {"low": "replay-low.gif"}
+    assert sorted(referenced) == sorted([*summary["figures"].values(), "replay-low.gif"])
     assert all((out / ref).is_file() for ref in referenced)
     markdown = (out / "report.md").read_text()
     assert all(f"]({name})" in markdown for name in summary["figures"].values())

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import html
 import os
+import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from anc_cli.atomic import write_text
+from anc_cli.atomic import atomic_path, write_text
 from anc_cli.report.collect import Collection, collect
 from anc_cli.report.figures import FIGURES, draw_all
 from anc_cli.report.findings import Finding, experiment_rows, findings
@@ -24,13 +25,15 @@ class Report:
     experiments: list[dict[str, Any]]
     findings: list[Finding]
     figures: dict[str, str]  # key -> PNG name in ``out``
+    animations: dict[str, str]  # trace stem -> GIF name in ``out``
 
     def summary(self) -> dict[str, Any]:
         return {"folder": str(self.folder), "out": str(self.out),
                 "experiments": self.experiments,
                 "findings": [asdict(f) for f in self.findings],
-                "figures": self.figures,
-                "files": ["report.md", "index.html", *self.figures.values()]}
+                "figures": self.figures, "animations": self.animations,
+                "files": ["report.md", "index.html", *self.figures.values(),
+                          *self.animations.values()]}
 
 
 def build_report(folder: os.PathLike | str, out: os.PathLike | str) -> Report:
@@ -38,10 +41,23 @@ def build_report(folder: os.PathLike | str, out: os.PathLike | str) -> Report:
     found = collect(folder)
     out = Path(out)
     report = Report(Path(folder), out, experiment_rows(found), findings(found),
-                    draw_all(found, out))
+                    draw_all(found, out), copy_animations(found, out))
     write_text(out / "report.md", markdown(report, found))
     write_text(out / "index.html", page(report, found))
     return report
+
+
+def copy_animations(found: Collection, out: Path) -> dict[str, str]:
+    """Copy each evolved replay's GIF (``replay-X.gif`` beside ``replay-X.h5``) into ``out``."""
+    copied = {}
+    for trace in found.experiments:
+        replay = found.evolved_replay(trace)
+        gif = replay.artefact.path.with_suffix(".gif") if replay is not None else None
+        if gif is not None and gif.is_file():
+            with atomic_path(out / gif.name) as tmp:
+                shutil.copyfile(gif, tmp)
+            copied[trace] = gif.name
+    return copied
 
 
 def _columns(rows: list[dict[str, Any]]) -> list[str]:
@@ -65,6 +81,8 @@ def markdown(report: Report, found: Collection) -> str:
     lines += ["", "## Figures", ""]
     for key, name in report.figures.items():
         lines += [f"### {FIGURES[key][0]}", "", f"![{FIGURES[key][0]}]({name})", ""]
+    for trace, name in report.animations.items():
+        lines += [f"### The evolved robot on the {trace} trace", "", f"![{trace}]({name})", ""]
     return "\n".join(lines)
 
 
@@ -82,6 +100,9 @@ def page(report: Report, found: Collection) -> str:
     figures = "".join(f"<figure><img src='{e(name)}' alt='{e(FIGURES[key][0])}'>"
                       f"<figcaption>{e(FIGURES[key][0])}</figcaption></figure>"
                       for key, name in report.figures.items())
+    figures += "".join(f"<figure><img src='{e(name)}' alt='{e(trace)} replay'>"
+                       f"<figcaption>The evolved robot on the {e(trace)} trace</figcaption>"
+                       "</figure>" for trace, name in report.animations.items())
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>anc report</title>
 <style>
