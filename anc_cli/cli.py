@@ -31,15 +31,18 @@ from anc_cli.cli_render import (
     render_summary,
     stage_progress,
 )
-from anc_cli.cli_view import play_trajectory
+from anc_cli.cli_view import play_trajectory, record_live
 from anc_cli.config import WorldConfig
 from anc_cli.evolve import EvolveConfig, StopRule
 from anc_cli.experiment import EvolveRequest, evolve_experiment
+from anc_cli.live import player_robot
 from anc_cli.pretrain import NETS, pretrain_net, summary_of, write_weights
 from anc_cli.replay import write_trajectory
 from anc_cli.replaying import replay_baseline, replay_evolved
 from anc_cli.scene import trajectory_scenes, view_box
 from anc_cli.traces import write_trace
+
+INTERRUPTED = 130
 
 
 class CliError(Exception):
@@ -70,6 +73,8 @@ class AncGroup(TyperGroup):
             return _fail(str(err))
         except (KeyboardInterrupt, typer.Abort):
             return _fail("interrupted", 130)
+        if result == INTERRUPTED:  # typer turns Ctrl-C into a silent exit status 130
+            return _fail("interrupted", INTERRUPTED)
         return result if isinstance(result, int) else 0
 
 
@@ -124,11 +129,6 @@ def _report(summary: dict[str, Any], as_json: bool, quiet: bool) -> None:
         render_summary(summary)
 
 
-def _not_yet(stage: str, issue: int) -> None:
-    typer.echo(f"anc {stage}: not implemented yet (arrives with issue #{issue})", err=True)
-    raise typer.Exit(1)
-
-
 @app.command(epilog="Examples: anc pretrain all --seed 0 ; "
              "anc pretrain wave --out-dir /tmp/nets --json")
 def pretrain(
@@ -165,26 +165,56 @@ def pretrain(
         raise typer.Exit(1)
 
 
-@app.command(epilog="Examples: anc record --bot low --seed 1 --out traces/low.h5 ; "
-             "anc record --bot high --seconds 40 --out traces/high.h5 --json")
+@app.command(epilog="Examples: anc record --out traces/mine.h5 ; "
+             "anc record --controller artefacts/evolved-low.h5 --seconds 30 --out traces/mine.h5 ; "
+             "anc record --bot low --seed 1 --out traces/low.h5")
 def record(
     out: Annotated[Path, typer.Option("--out", help="Trace artefact to write.")],
     bot: Annotated[str | None, typer.Option("--bot", help="Scripted human: low or high.")] = None,
+    controller: Annotated[Path | None, typer.Option(
+        "--controller", help="Play beside this evolved robot (an evolution artefact).")] = None,
+    baseline: Annotated[str | None, typer.Option(
+        "--baseline", help="Play beside a reference robot: straight (default) or wave.")] = None,
     seconds: Annotated[float, typer.Option("--seconds", min=1.0, help="Trace length, s.")] = 40.0,
     seed: SeedOption = 0,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Record a human (or scripted bot) trace -> traces/<name>.h5."""
-    if bot is None:
-        _not_yet("record (interactive; use --bot low|high)", 7)
-    if bot not in BOTS:
-        raise CliError(f"--bot must be one of {', '.join(BOTS)}, got '{bot}'")
-    trace, result = record_bot(bot, WorldConfig(), seed, seconds)
+    """Record a human (or scripted bot) trace -> traces/<name>.h5.
+
+    Without --bot you play in the terminal, in real time: left/right (or a/d) move your wall
+    toward or away from the robot, up/down (w/s) roll its bulge, space releases the ball, p
+    pauses, q ends and saves (so does the end of the time). The robot runs its controller
+    beside you; replaying the trace with the same controller gives the same game.
+    """
+    if bot is not None:
+        if controller is not None or baseline is not None:
+            raise CliError("--bot plays beside the straight robot: drop --controller/--baseline")
+        if bot not in BOTS:
+            raise CliError(f"--bot must be one of {', '.join(BOTS)}, got '{bot}'")
+        trace, result = record_bot(bot, WorldConfig(), seed, seconds)
+        write_trace(out, trace, seed)
+        summary = {"out": str(out), "producer": trace.producer, "ticks": trace.ticks,
+                   "release_tick": trace.release_tick, "bot_game": result.summary()}
+        _report(summary, as_json, quiet)
+        return
+    if controller is not None and baseline is not None:
+        raise CliError("give --controller or --baseline, not both")
+    if baseline is not None and baseline not in BASELINES:
+        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{baseline}'")
+    if not sys.stdin.isatty():
+        raise CliError("interactive recording needs a terminal on stdin (or use --bot low|high)")
+    robot, cfg, name = player_robot(controller, baseline or "straight")
+    game, ended_by = record_live(robot, cfg, seconds)
+    if not game.actions:
+        raise CliError("nothing was played: no trace written")
+    trace = game.trace()
     write_trace(out, trace, seed)
-    summary = {"out": str(out), "producer": trace.producer, "ticks": trace.ticks,
-               "release_tick": trace.release_tick, "bot_game": result.summary()}
-    _report(summary, as_json, quiet)
+    end = game.result()
+    _report({"out": str(out), "producer": trace.producer, "controller": name,
+             "ticks": trace.ticks, "release_tick": trace.release_tick, "ended_by": ended_by,
+             "game": {"outcome": end.outcome, "tick": end.tick, "ball_m": list(end.ball)}},
+            as_json, quiet)
 
 
 @app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 400 "

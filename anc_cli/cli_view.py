@@ -6,6 +6,7 @@ status line under it. Frames are paced to the world's clock (times ``speed``).
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -14,9 +15,13 @@ from rich.console import Console, Group
 from rich.live import Live
 from rich.text import Text
 
+from anc_cli.baselines import Controller
 from anc_cli.canvas import Cell, draw_scene
 from anc_cli.config import WorldConfig
-from anc_cli.scene import Box, Scene, scene_of, view_box
+from anc_cli.live import LiveGame, play_live
+from anc_cli.scene import Box, Scene, scene_of, view_box, world_scene
+from anc_cli.terminal import keys_from_terminal
+from anc_cli.world.world import World, default_ball_start
 
 STYLES = ("", "grey50", "bold blue", "bold red", "bold yellow")  # by canvas layer
 LEGEND = "[red]robot[/red]  [blue]human wall[/blue]  [yellow]ball[/yellow]"
@@ -104,3 +109,36 @@ def play_trajectory(arrays: dict, cfg: WorldConfig, outcome: str | None, speed: 
                         arrays["ball/position"][t], arrays["time"][t], cfg),
                trajectory_status(arrays, t, outcome)) for t in frames)
     play(scenes, view_box(cfg), speed)
+
+
+KEYS_HELP = ("[dim]<- -> a d: wall in/out   up down w s: roll the bulge   space: release"
+             "   p: pause   q: save, quit[/dim]")
+ARROW_NAMES = {"left": "<-", "right": "->", "up": "up", "down": "down"}
+
+
+def live_status(game: LiveGame, held: set[str], paused: bool) -> str:
+    """The recorder's status line: time, ball height, outcome, keys held, and the keys."""
+    world = game.world
+    total = game.max_ticks * world.cfg.control_dt
+    state = "[bold]PAUSED (p)[/bold]" if paused else (
+        "ball held: press space" if not world.released else "")
+    if game.end is not None:
+        decided = game.end.tick * world.cfg.control_dt
+        state = f"[bold]{game.end.outcome.upper()}[/bold] at {decided:.1f} s (play on or q)"
+    keys = " ".join(ARROW_NAMES[k] for k in sorted(held)) or "-"
+    return (f"t {world.time:5.1f} / {total:.0f} s   ball {world.ball_position()[1]:4.2f} m   "
+            f"keys {keys:8s}  {state}\n{KEYS_HELP}")
+
+
+def record_live(robot: Controller, cfg: WorldConfig, seconds: float) -> tuple[LiveGame, str]:
+    """Play a game in this terminal beside ``robot`` for up to ``seconds``; the game and why
+    it ended (time or quit). The terminal's settings are restored whatever happens."""
+    world = World(cfg, default_ball_start(cfg))
+    game = LiveGame(world, robot, round(seconds / cfg.control_dt))
+    with keys_from_terminal(sys.stdin.fileno()) as keyboard, live_view(view_box(cfg)) as view:
+
+        def show(game: LiveGame, held: set[str], paused: bool) -> None:
+            view.show(world_scene(game.world), live_status(game, held, paused))
+
+        ended_by = play_live(game, keyboard, show)
+    return game, ended_by

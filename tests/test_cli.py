@@ -95,9 +95,3 @@ def test_bad_option_exits_2_with_one_line(runner):
     _assert_one_line_error(runner.invoke(app, ["info", "--bogus", "x"]), "--bogus")
     _assert_one_line_error(runner.invoke(app, ["info"]), "Missing argument")
     _assert_one_line_error(runner.invoke(app, ["nosuchstage"]), "nosuchstage")
-
-
-def test_interactive_record_not_built_yet_says_so_and_exits_1(runner, tmp_path):
-    result = runner.invoke(app, ["record", "--out", str(tmp_path / "t.h5")])
-    assert result.exit_code == 1
-    assert "not implemented yet" in result.stderr
