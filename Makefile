@@ -13,6 +13,7 @@ BASELINE_REPLAYS := $(foreach t,low high,$(foreach b,straight wave,$(ART)/replay
 NETS := $(foreach n,timing wave position presence,$(ART)/$(n).h5)
 EVOLVED := $(ART)/evolved-low.h5 $(ART)/evolved-high.h5
 EVOLVED_REPLAYS := $(ART)/replay-low.h5 $(ART)/replay-high.h5
+NOBALL_REPLAYS := $(ART)/replay-low-noball.h5 $(ART)/replay-high-noball.h5
 WORKERS ?= 2
 # the experiments' budgets: stop at the first win (fitness >= 0.7 m) or after N mutants
 BUDGET_low ?= --target 0.7 --evaluations 3000
@@ -28,7 +29,8 @@ PAPER_high := --accepted 5000
 
 REPORT := $(ART)/report/index.html
 
-all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(REPORT)
+all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
+	$(REPORT)
 
 # the pretrained nets, one file each (each net has its own random stream: same as `all`)
 $(NETS): $(ART)/%.h5: $(STAMP)
@@ -44,14 +46,19 @@ $(EVOLVED): $(ART)/evolved-%.h5: traces/%.h5 $(NETS)
 $(EVOLVED_REPLAYS): $(ART)/replay-%.h5: $(ART)/evolved-%.h5
 	$(ANC) replay $< --out $@ --gif $(ART)/replay-$*.gif
 
+# the evolved robots with no ball in reach: the default mode on its own
+$(NOBALL_REPLAYS): $(ART)/replay-%-noball.h5: $(ART)/evolved-%.h5
+	$(ANC) replay $< --no-ball --out $@
+
 # report.md, index.html and the figures from everything above
-$(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS)
+$(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS)
 	$(ANC) report $(ART) --out $(ART)/report
 
 # the paper's budgets: hours on two cores (each run resumes if interrupted)
 paper: install
 	$(MAKE) ART=$(ART)/paper BUDGET_low="$(PAPER_low)" BUDGET_high="$(PAPER_high)" \
-		$(foreach t,low high,$(ART)/paper/evolved-$(t).h5 $(ART)/paper/replay-$(t).h5)
+		$(foreach t,low high,$(ART)/paper/evolved-$(t).h5 $(ART)/paper/replay-$(t).h5 \
+		$(ART)/paper/replay-$(t)-noball.h5)
 	$(ANC) report $(ART)/paper --out $(ART)/paper/report
 
 # the golden weights the tests compare against (remake only on purpose, and say why)

@@ -284,6 +284,9 @@ def replay(
     = None,
     out: Annotated[Path | None, typer.Option("--out", help="Trajectory artefact to write.")]
     = None,
+    no_ball: Annotated[bool, typer.Option(
+        "--no-ball", help="No ball in reach: the robot on its own activity (default mode).")]
+    = False,
     view: Annotated[bool, typer.Option(
         "--view", help="Show the replay live in the terminal (Braille picture).")] = False,
     speed: Annotated[float, typer.Option(
@@ -309,9 +312,10 @@ def replay(
             raise CliError("--trace is needed to replay a baseline")
         if name not in BASELINES:
             raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
-        played = replay_baseline(trace_path, name)
+        played = replay_baseline(trace_path, name, with_ball=not no_ball)
     else:
-        played = replay_evolved(artefact, trace_path, weights_dir, accepted)
+        played = replay_evolved(artefact, trace_path, weights_dir, accepted,
+                                with_ball=not no_ball)
     if out is not None:
         write_trajectory(out, played.recorder, played.result, played.trace, played.name,
                          seed=played.seed, inputs=played.inputs, extra_config=played.config)

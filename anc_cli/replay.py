@@ -22,6 +22,7 @@ import numpy as np
 
 from anc_cli.artefacts import InputRef, write_artefact
 from anc_cli.baselines import Controller
+from anc_cli.config import WorldConfig
 from anc_cli.episode import EpisodeResult, run_episode
 from anc_cli.kinds import TRAJECTORY
 from anc_cli.traces import Trace, TracePlayer
@@ -77,11 +78,30 @@ class TrajectoryRecorder:
         return arrays
 
 
-def replay(trace: Trace, controller: Controller,
-           recorder: TrajectoryRecorder | None = None) -> EpisodeResult:
-    """Play ``trace`` with ``controller`` in the trace's world from t = 0 until it ends."""
-    world = World(trace.world, trace.ball_start)
-    return run_episode(world, TracePlayer(trace), controller, trace.ticks, on_tick=recorder)
+def replay(trace: Trace, controller: Controller, recorder: TrajectoryRecorder | None = None,
+           with_ball: bool = True) -> EpisodeResult:
+    """Play ``trace`` with ``controller`` in the trace's world from t = 0 until it ends.
+
+    ``with_ball=False`` plays the human's keys with no ball in reach: it waits, never released,
+    on the floor at the arena's far end (out of every sensor's range), so the robot runs on its
+    own activity alone for the trace's whole length."""
+    if with_ball:
+        world, human = World(trace.world, trace.ball_start), TracePlayer(trace)
+    else:
+        world, human = World(trace.world, parked_ball(trace.world)), NoRelease(trace)
+    return run_episode(world, human, controller, trace.ticks, on_tick=recorder)
+
+
+def parked_ball(cfg: WorldConfig) -> tuple[float, float]:
+    """A ball position far from the robot: on the floor by the arena's far wall."""
+    return (cfg.arena_right - cfg.ball_radius - 0.02, cfg.ball_radius + 0.001)
+
+
+class NoRelease(TracePlayer):
+    """A trace's keys with the release left out."""
+
+    def act(self, world: World) -> tuple[HumanAction, bool]:
+        return super().act(world)[0], False
 
 
 def write_trajectory(path: os.PathLike | str, recorder: TrajectoryRecorder,

@@ -31,30 +31,32 @@ class Played:
     config: dict[str, Any] | None = None
 
 
-def replay_baseline(trace_path: Path, name: str) -> Played:
+def replay_baseline(trace_path: Path, name: str, with_ball: bool = True) -> Played:
     """Replay ``trace_path`` with the baseline ``name`` (KeyError for an unknown one)."""
     trace = read_trace(trace_path)
     controller = make_baseline(name, trace.world)
     recorder = TrajectoryRecorder(controller)
-    result = replay(trace, controller, recorder)
-    summary = dict(result.summary(), controller=name, trace=str(trace_path),
+    result = replay(trace, controller, recorder, with_ball)
+    summary = dict(result.summary(), controller=name, trace=str(trace_path), ball=with_ball,
                    **behaviour_figures(recorder.arrays(), result.release_tick))
-    return Played(summary, result, recorder, trace, name, 0, [input_ref(trace_path)])
+    return Played(summary, result, recorder, trace, name, 0, [input_ref(trace_path)],
+                  {"ball": with_ball})
 
 
 def replay_evolved(artefact: Path, trace_path: Path | None = None,
-                   weights_dir: Path | None = None, accepted: int | None = None) -> Played:
+                   weights_dir: Path | None = None, accepted: int | None = None,
+                   with_ball: bool = True) -> Played:
     """Replay the best (or the ``accepted``-th accepted) chromosome of an evolution run with
     the noise of the evaluation that measured it: its fitness is the stored one, exactly."""
     chosen = evolved_replay(artefact, trace_path, weights_dir, accepted)
     controller = make_controller(chosen.problem, chosen.genes, chosen.index)
     recorder = TrajectoryRecorder(controller)
-    result = replay(chosen.problem.trace, controller, recorder)
-    summary = dict(result.summary(), controller="anc", artefact=str(artefact),
+    result = replay(chosen.problem.trace, controller, recorder, with_ball)
+    summary = dict(result.summary(), controller="anc", artefact=str(artefact), ball=with_ball,
                    trace=str(chosen.trace_path), evaluation=chosen.index,
-                   stored_fitness=chosen.stored_fitness,
+                   stored_fitness=chosen.stored_fitness if with_ball else None,
                    **behaviour_figures(recorder.arrays(), result.release_tick))
-    config = {"evaluation": chosen.index, "accepted": accepted,
+    config = {"evaluation": chosen.index, "accepted": accepted, "ball": with_ball,
               "controller_config": chosen.problem.controller.to_dict()}
     return Played(summary, result, recorder, chosen.problem.trace, "anc", chosen.problem.seed,
                   chosen.inputs, config)

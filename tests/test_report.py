@@ -35,6 +35,8 @@ def pipeline(short_trace, tmp_path_factory) -> Path:
          "--workers", "1", "--out", str(folder / "evolved-low.h5"), "--quiet"],
         ["replay", str(folder / "evolved-low.h5"), "--out", str(folder / "replay-low.h5"),
          "--gif", str(folder / "replay-low.gif"), "--gif-fps", "5", "--quiet"],
+        ["replay", str(folder / "evolved-low.h5"), "--no-ball", "--out",
+         str(folder / "replay-low-noball.h5"), "--quiet"],
         *[["replay", "--baseline", b, "--trace", str(trace), "--out",
            str(folder / f"replay-low-{b}.h5"), "--quiet"] for b in ("straight", "wave")],
     ]
@@ -76,6 +78,8 @@ def test_report_names_the_experiment_and_the_findings(runner, pipeline, tmp_path
     assert any("lifts the ball out" in c for c in claims)
     high = [f for f in summary["findings"] if "markedly less" in f["claim"]][0]
     assert high["holds"] is None  # no high-trace run in this folder: not measured, not guessed
+    idle = [f for f in summary["findings"] if f["claim"].startswith("With no ball")][0]
+    assert "no-ball replays (low)" in idle["measured"] and idle["holds"] is not None
 
 
 def test_report_table_on_stdout(runner, pipeline, tmp_path):

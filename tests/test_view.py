@@ -98,3 +98,17 @@ def test_view_plays_in_a_pseudo_terminal(short_trace):
     assert sum(0x2800 < ord(c) <= 0x28FF for c in screen) > 100  # Braille pictures were drawn
     assert "ball" in screen and "time up" in screen
     assert "\x1b[?25h" in screen  # the cursor is shown again at the end
+
+
+def test_no_ball_replay_never_releases_and_reads_nothing(runner, short_trace, tmp_path):
+    from anc_cli.artefacts import read_artefact
+
+    out = tmp_path / "idle.h5"
+    result = runner.invoke(app, ["replay", "--baseline", "straight", "--trace", str(short_trace),
+                                 "--no-ball", "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    trajectory = read_artefact(out)
+    assert trajectory.summary["release_tick"] is None and trajectory.summary["outcome"] is None
+    assert len(trajectory["time"]) == 332  # the whole trace, no early end
+    assert trajectory["robot/sensors"].max() == 0.0  # the ball is out of every sensor's reach
+    assert trajectory.config["ball"] is False

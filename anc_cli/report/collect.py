@@ -16,6 +16,7 @@ import numpy as np
 from anc_cli import kinds
 from anc_cli.analysis import behaviour_figures
 from anc_cli.artefacts import Artefact, ArtefactError, read_artefact
+from anc_cli.config import WorldConfig, from_dict
 from anc_cli.controller import DEFAULT, MODULES, WAVE
 
 EXPERIMENTS = {"high": "Experiment 1: high-activity human",
@@ -30,6 +31,7 @@ class Replay:
     artefact: Artefact
     trace: str  # trace stem
     controller: str  # anc, straight, wave
+    with_ball: bool = True  # False: replayed with no ball in reach (``--no-ball``)
 
     @property
     def arrays(self) -> dict[str, np.ndarray]:
@@ -38,6 +40,10 @@ class Replay:
     @property
     def release_tick(self) -> int:
         return int(self.artefact.summary.get("release_tick") or 0)
+
+    @property
+    def world(self) -> WorldConfig:
+        return from_dict(WorldConfig, self.artefact.config.get("world", {}))
 
     @property
     def figures(self) -> dict:
@@ -53,8 +59,10 @@ class Collection:
     evolutions: dict[str, Artefact] = field(default_factory=dict)  # trace stem -> run
     replays: dict[str, list[Replay]] = field(default_factory=dict)  # trace stem -> replays
 
-    def evolved_replay(self, trace: str) -> Replay | None:
-        return next((r for r in self.replays.get(trace, []) if r.controller == "anc"), None)
+    def evolved_replay(self, trace: str, with_ball: bool = True) -> Replay | None:
+        """The evolved robot's replay on ``trace`` (with the ball, or with none in reach)."""
+        return next((r for r in self.replays.get(trace, [])
+                     if r.controller == "anc" and r.with_ball == with_ball), None)
 
     @property
     def experiments(self) -> list[str]:
@@ -82,25 +90,35 @@ def _add(found: Collection, artefact: Artefact) -> None:
             artefact
     elif artefact.kind == kinds.TRAJECTORY.kind:
         trace = next((Path(ref.path).stem for ref in artefact.inputs if ref.kind == "trace"), "?")
-        replay = Replay(artefact, trace, str(artefact.config.get("controller", "?")))
+        replay = Replay(artefact, trace, str(artefact.config.get("controller", "?")),
+                        bool(artefact.config.get("ball", True)))
         found.replays.setdefault(trace, []).append(replay)
 
 
-def flop5_occupancy(replay: Replay) -> dict[str, np.ndarray]:
-    """Share of ticks in each 5-flop state (5,), with the ball touching and without it.
+def state_shares(replay: Replay, touching: bool) -> tuple[np.ndarray, int]:
+    """Share of ticks in each 5-flop state (5,) among the ticks with the ball touching
+    (p > 0.5) or not, after the first cycle, and how many ticks that is (zeros if none)."""
+    behaviour = replay.arrays["controller/behaviour"]
+    mask = (behaviour >= 0) & ((replay.arrays["controller/presence"] > TOUCH) == touching)
+    count = int(mask.sum())
+    shares = np.bincount(behaviour[mask], minlength=5)[:5] / count if count else np.zeros(5)
+    return shares, count
 
-    Counted over ticks after the first cycle; ``touching`` is p > 0.5. A side with no tick is
-    all zeros."""
-    arrays = replay.arrays
-    behaviour = arrays["controller/behaviour"]
-    touching = arrays["controller/presence"] > TOUCH
-    started = behaviour >= 0
-    shares = {}
-    for name, mask in (("touching", started & touching), ("no ball", started & ~touching)):
-        count = int(mask.sum())
-        shares[name] = (np.bincount(behaviour[mask], minlength=5)[:5] / count if count
-                        else np.zeros(5))
-    return shares
+
+def flop5_occupancy(with_ball: Replay, no_ball: Replay | None = None
+                    ) -> dict[str, tuple[np.ndarray, int]]:
+    """5-flop state shares and tick counts with the ball touching (from the replay with the
+    ball) and with no ball (from the no-ball replay if there is one, else from the ticks of
+    ``with_ball`` when the ball was not touching)."""
+    return {"ball touching": state_shares(with_ball, True),
+            "no ball": state_shares(no_ball if no_ball is not None else with_ball, False)}
+
+
+def lowest_top(replay: Replay, segment_length: float) -> float:
+    """The lowest the robot's top came over the replay, m (upright: n * segment length)."""
+    poses = replay.arrays["robot/poses"]
+    tops = poses[:, :, 1] + 0.5 * segment_length * np.abs(np.cos(poses[:, :, 2]))
+    return float(tops.max(axis=1).min())
 
 
 def activity_totals(replay: Replay) -> dict[str, float]:
@@ -110,9 +128,9 @@ def activity_totals(replay: Replay) -> dict[str, float]:
 
 def default_share_without_ball(replay: Replay) -> float:
     """Share of the no-ball ticks in state 1 (the default mode)."""
-    return float(flop5_occupancy(replay)["no ball"][DEFAULT])
+    return float(state_shares(replay, False)[0][DEFAULT])
 
 
 def wave_share_touching(replay: Replay) -> float:
     """Share of the ball-touching ticks in state 3 (the wave)."""
-    return float(flop5_occupancy(replay)["touching"][WAVE])
+    return float(state_shares(replay, True)[0][WAVE])

@@ -13,12 +13,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from anc_cli.atomic import atomic_path
-from anc_cli.config import WorldConfig, from_dict
 from anc_cli.controller import INTRINSIC, STIMULUS
 from anc_cli.report.collect import (
     EXPERIMENTS,
     Collection,
-    Replay,
     activity_totals,
     flop5_occupancy,
 )
@@ -79,7 +77,7 @@ def ball_height(found: Collection, out: Path) -> str | None:
             outcome = replay.artefact.summary.get("outcome") or "time up"
             ax.plot(replay.arrays["time"], replay.arrays["ball/position"][:, 1], style,
                     color=colour, label=f"{name} ({outcome})")
-        cfg = _world(replays[0])
+        cfg = replays[0].world
         ax.axhline(cfg.n_joints * cfg.segment_length + cfg.ball_radius, color="green", lw=0.8,
                    label="won above this (robot top + radius)")
         ax.axhline(cfg.ball_radius, color="black", lw=0.8, label="lost below (on the floor)")
@@ -103,7 +101,7 @@ def kymograph(found: Collection, out: Path) -> str | None:
         image = ax.imshow((u - 0.5).T, aspect="auto", origin="lower", cmap="RdBu_r",
                           vmin=-0.5, vmax=0.5, interpolation="nearest",
                           extent=(time[0], time[-1], -0.5, u.shape[1] - 0.5))
-        ax.axvline(replay.release_tick * _world(replay).control_dt, color="k", lw=0.8, ls="--")
+        ax.axvline(replay.release_tick * replay.world.control_dt, color="k", lw=0.8, ls="--")
         figures = replay.figures
         ax.set(xlabel="time, s (dashed: ball released)", ylabel="joint (0 = floor)",
                title=f"{_title(replay.trace)}\nwave activity {figures['wave_activity']:.3f}")
@@ -121,16 +119,15 @@ def flop5_states(found: Collection, out: Path) -> str | None:
     axes = np.atleast_1d(fig.subplots(1, len(replays), sharey=True))
     states = np.arange(1, 6)
     for ax, replay in zip(axes, replays, strict=True):
-        occupancy = flop5_occupancy(replay)
-        touching = replay.arrays["controller/presence"] > 0.5
-        counts = {"touching": int(touching.sum()), "no ball": int((~touching).sum())}
-        for offset, (side, shares) in zip((-0.2, 0.2), occupancy.items(), strict=True):
-            ax.bar(states + offset, shares, width=0.4, label=f"{side} ({counts[side]} ticks)")
+        occupancy = flop5_occupancy(replay, found.evolved_replay(replay.trace, with_ball=False))
+        for offset, (side, (shares, count)) in zip((-0.2, 0.2), occupancy.items(), strict=True):
+            ax.bar(states + offset, shares, width=0.4, label=f"{side} ({count} ticks)")
         ax.set_xticks(states, ["1 default", "2 hold", "3 wave", "4 hold", "5 hold"])
         ax.set(xlabel="5-flop state", title=_title(replay.trace), ylim=(0, 1))
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)
     axes[0].set_ylabel("share of ticks")
+    fig.suptitle("5-flop state with the ball touching, and replayed with no ball in reach")
     return _save(fig, out, "flop5_states.png")
 
 
@@ -203,10 +200,6 @@ def _margin(bar: dict) -> float:
     if bar["at_least"]:
         return bar["value"] / bar["threshold"]
     return bar["threshold"] / max(bar["value"], 1e-12)
-
-
-def _world(replay: Replay) -> WorldConfig:
-    return from_dict(WorldConfig, replay.artefact.config.get("world", {}))
 
 
 FIGURES: dict[str, tuple[str, Callable[[Collection, Path], str | None]]] = {

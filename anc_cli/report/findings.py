@@ -9,16 +9,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from anc_cli.controller import DEFAULT
 from anc_cli.report.collect import (
     EXPERIMENTS,
     Collection,
     default_share_without_ball,
+    lowest_top,
+    state_shares,
     wave_share_touching,
 )
 
 MARKEDLY_LESS = 2 / 3  # "markedly less wave": at most this fraction of the low robot's
 INTRINSIC_RANGE = (0.6, 0.8)  # the paper's "dark energy" share
 MIN_TICKS = 60  # fewer no-ball ticks than this (1 s) measure nothing
+UPRIGHT = 0.97  # "stays upright": the robot's top never below this share of its height
 
 
 @dataclass(frozen=True)
@@ -58,8 +62,11 @@ def findings(found: Collection) -> list[Finding]:
     """The paper's findings, each with what this folder measured."""
     low, high = found.evolved_replay("low"), found.evolved_replay("high")
     run_low = found.evolutions.get("low")
+    idle = [r for t in found.experiments
+            if (r := found.evolved_replay(t, with_ball=False)) is not None]
     return [_lifts_out(low, run_low), _high_rises(high), _less_wave(low, high),
-            _default_mode(low, high), _ball_starts_wave(low, high), _dark_energy(low, high)]
+            _default_mode(idle, [r for r in (low, high) if r is not None]),
+            _ball_starts_wave(low, high), _dark_energy(low, high)]
 
 
 def _lifts_out(low, run_low) -> Finding:
@@ -96,16 +103,27 @@ def _less_wave(low, high) -> Finding:
                    and hi["wave_share"] <= MARKEDLY_LESS * lo["wave_share"])
 
 
-def _default_mode(low, high) -> Finding:
-    claim = "With no ball, the default state 1 wins most 5-flop cycles"
-    replays = [r for r in (low, high) if r is not None]
-    no_ball = sum(int((r.arrays["controller/presence"] <= 0.5).sum()) for r in replays)
+def _default_mode(idle: list, played: list) -> Finding:
+    claim = ("With no ball, the default state 1 wins most 5-flop cycles and the robot stays "
+             f"upright (its top never below {UPRIGHT:.0%} of its height)")
+    if idle:
+        shares = [state_shares(r, False)[0][DEFAULT] for r in idle]
+        tops = [lowest_top(r, r.world.segment_length) / _height(r) for r in idle]
+        text = (f"no-ball replays ({', '.join(r.trace for r in idle)}): state 1 share "
+                f"{', '.join(f'{s:.2f}' for s in shares)}; lowest top "
+                f"{', '.join(f'{t:.1%}' for t in tops)} of the height")
+        return Finding(claim, text, min(shares) > 0.5 and min(tops) >= UPRIGHT)
+    no_ball = sum(state_shares(r, False)[1] for r in played)
     if no_ball < MIN_TICKS:
-        return Finding(claim, f"only {no_ball} no-ball ticks in these replays (the ball touches "
-                       "the robot throughout); measured in tests/test_controller.py", None)
-    shares = [default_share_without_ball(r) for r in replays]
+        return Finding(claim, f"no no-ball replay, and only {no_ball} no-ball ticks in the "
+                       "replays (anc replay ARTEFACT --no-ball makes one)", None)
+    shares = [default_share_without_ball(r) for r in played]
     return Finding(claim, f"state 1 share of no-ball ticks: {', '.join(f'{s:.2f}' for s in shares)}"
                    f" ({no_ball} ticks)", min(shares) > 0.5)
+
+
+def _height(replay) -> float:
+    return replay.world.n_joints * replay.world.segment_length
 
 
 def _ball_starts_wave(low, high) -> Finding:
