@@ -126,8 +126,12 @@ def live_status(game: LiveGame, held: set[str], paused: bool) -> str:
         decided = game.end.tick * world.cfg.control_dt
         state = f"[bold]{game.end.outcome.upper()}[/bold] at {decided:.1f} s (play on or q)"
     keys = " ".join(ARROW_NAMES[k] for k in sorted(held)) or "-"
+    wall = world.wall_state()
+    bulge = (f"bulge {wall['bulge_center'] * world.cfg.segment_length:4.2f} m "
+             f"{wall['bulge_size']:4.0%}" if wall["bulge_size"] > 0.01 else "bulge -        ")
     return (f"t {world.time:5.1f} / {total:.0f} s   ball {world.ball_position()[1]:4.2f} m   "
-            f"keys {keys:8s}  {state}\n{KEYS_HELP}")
+            f"{bulge}   squeeze {100 * wall['compression']:3.0f} cm   keys {keys:8s}  {state}"
+            f"\n{KEYS_HELP}")
 
 
 def record_live(robot: Controller, cfg: WorldConfig, seconds: float) -> tuple[LiveGame, str]:
