@@ -38,7 +38,7 @@ def picture(cells: list[list[Cell]]) -> Text:
     return text
 
 
-def canvas_size(console: Console, box: Box, status_lines: int = 3) -> tuple[int, int]:
+def canvas_size(console: Console, box: Box, status_lines: int = 5) -> tuple[int, int]:
     """Columns and rows of a picture of ``box`` that fits the terminal, dots about square."""
     rows = max(8, min(console.size.height - status_lines - 1, 60))
     cols = round(rows * 2 * box.width / box.height)  # a cell: 2 x 4 dots, twice as tall as wide
@@ -130,7 +130,7 @@ def live_status(game: LiveGame, held: set[str], paused: bool) -> str:
     bulge = (f"bulge {wall['bulge_center'] * world.cfg.segment_length:4.2f} m "
              f"{wall['bulge_size']:4.0%}" if wall["bulge_size"] > 0.01 else "bulge -        ")
     return (f"t {world.time:5.1f} / {total:.0f} s   ball {world.ball_position()[1]:4.2f} m   "
-            f"{bulge}   squeeze {100 * wall['compression']:3.0f} cm   keys {keys:8s}  {state}"
+            f"{state}\n{bulge}   squeeze {100 * wall['compression']:3.0f} cm   keys {keys}"
             f"\n{KEYS_HELP}")
 
 
