@@ -23,6 +23,7 @@ from the old parent are thrown away and asked again, so the result is the serial
 from __future__ import annotations
 
 import dataclasses
+import math
 import signal
 import time
 from collections.abc import Callable, Iterator
@@ -54,6 +55,7 @@ class EvolveConfig:
     mutation_size: float = 0.10  # a change is uniform in +- this
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
+    resolution: float = 0.01  # heights are compared to this, m (0: to the last bit)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -62,6 +64,8 @@ class EvolveConfig:
             raise ValueError(f"mutation_rate must lie in (0, 1], got {self.mutation_rate}")
         if self.children < 1:
             raise ValueError(f"children must be at least 1, got {self.children}")
+        if self.resolution < 0.0:
+            raise ValueError(f"resolution must be >= 0, got {self.resolution}")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -95,9 +99,16 @@ class Evaluation:
     ticks: int
     rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
 
-    def score(self, selection: str) -> float:
-        """What selection compares."""
-        return self.rise if selection == "rise" else self.fitness
+    def score(self, cfg: EvolveConfig) -> float:
+        """What selection compares: the rise (or the fitness), to ``cfg.resolution`` m.
+
+        A held ball's height differs by micrometres from one mutant (and one noise draw) to
+        the next; compared to the last bit, those differences would pass for progress, and a
+        parent that held the ball a hair higher by luck would block every neutral mutant."""
+        raw = self.rise if cfg.selection == "rise" else self.fitness
+        if cfg.resolution <= 0.0:
+            return raw
+        return math.floor(raw / cfg.resolution + 0.5) * cfg.resolution
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int) -> NeuralController:
@@ -134,8 +145,8 @@ class ClimbState:
     history_score: list[float] = field(default_factory=list)
 
     @classmethod
-    def start(cls, initial: np.ndarray, first: Evaluation, selection: str) -> ClimbState:
-        score = first.score(selection)
+    def start(cls, initial: np.ndarray, first: Evaluation, cfg: EvolveConfig) -> ClimbState:
+        score = first.score(cfg)
         return cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0,
                    parent_score=score, history_evaluation=[0], history_fitness=[first.fitness],
                    history_outcome=[first.outcome or ""], history_score=[score])
@@ -162,10 +173,10 @@ class HillClimber:
 
     def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
         """Take one generation's results (in candidate order); True if the parent changed."""
-        state, selection = self.state, self.cfg.selection
-        best = max(range(len(results)), key=lambda k: (results[k].score(selection), -k))
+        state = self.state
+        best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
-        score = results[best].score(selection)
+        score = results[best].score(self.cfg)
         if score < state.parent_score:
             return False
         state.parent = candidates[best].genes

@@ -83,7 +83,7 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
     if record is None:
         initial = initial_of(problem)
         first = evaluate(problem, initial, 0)
-        state, elapsed = ClimbState.start(initial, first, request.evolve.selection), 0.0
+        state, elapsed = ClimbState.start(initial, first, request.evolve), 0.0
     else:
         initial, state, elapsed = record.initial, record.state, record.elapsed_s
     began, evaluations_before = time.monotonic(), state.evaluations

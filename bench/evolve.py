@@ -38,7 +38,7 @@ def problem() -> Problem:
 
 def evaluations_per_second(p: Problem, workers: int) -> float:
     genes = initial_of(p)
-    state = ClimbState.start(genes, evaluate(p, genes, 0), "rise")
+    state = ClimbState.start(genes, evaluate(p, genes, 0), EvolveConfig())
     with Evaluator(p, workers) as evaluator:
         evaluator.map(HillClimber(EvolveConfig(), state, 0).ask())  # warm the pool up
         start = time.perf_counter()

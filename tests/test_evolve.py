@@ -66,8 +66,9 @@ def result(index: int, rise: float) -> Evaluation:
 
 @pytest.mark.parametrize("selection", ["rise", "fitness"])
 def test_tell_keeps_a_mutant_at_least_as_good_and_the_first_best_of_a_generation(selection):
-    state = ClimbState.start(np.zeros(4), result(0, 0.2), selection)
-    climber = HillClimber(EvolveConfig(children=3, selection=selection), state, seed=0)
+    cfg = EvolveConfig(children=3, selection=selection)
+    state = ClimbState.start(np.zeros(4), result(0, 0.2), cfg)
+    climber = HillClimber(cfg, state, seed=0)
     batch = climber.ask()
     assert [c.index for c in batch] == [1, 2, 3]
     assert not climber.tell(batch, [result(c.index, 0.1) for c in batch])
@@ -83,18 +84,33 @@ def test_tell_keeps_a_mutant_at_least_as_good_and_the_first_best_of_a_generation
 def test_selection_on_the_rise_prefers_a_held_ball_to_a_dropped_one():
     """Both score 0 as SPEC fitness; by the rise the sinking ball beats the dropped one."""
     for selection, kept in (("rise", False), ("fitness", True)):
-        state = ClimbState.start(np.zeros(4), result(0, -0.02), selection)
-        climber = HillClimber(EvolveConfig(selection=selection), state, seed=0)
+        cfg = EvolveConfig(selection=selection)
+        state = ClimbState.start(np.zeros(4), result(0, -0.02), cfg)
+        climber = HillClimber(cfg, state, seed=0)
         batch = climber.ask()
         assert climber.tell(batch, [result(1, -0.8)]) is kept
     with pytest.raises(ValueError, match="selection"):
         EvolveConfig(selection="luck")
 
 
+def test_heights_are_compared_to_the_resolution():
+    """A held ball a few micrometres lower (another noise draw) is as good as its parent."""
+    cfg = EvolveConfig(resolution=0.01)
+    state = ClimbState.start(np.zeros(4), result(0, 0.000031), cfg)
+    climber = HillClimber(cfg, state, seed=0)
+    assert climber.tell(climber.ask(), [result(1, -0.000012)])  # same centimetre: neutral
+    assert not climber.tell(climber.ask(), [result(2, -0.012)])  # a centimetre lower
+    assert climber.tell(climber.ask(), [result(3, 0.013)]) and state.parent_score == 0.01
+    exact = EvolveConfig(resolution=0.0)
+    assert result(0, 0.000031).score(exact) > result(1, -0.000012).score(exact)
+    with pytest.raises(ValueError, match="resolution"):
+        EvolveConfig(resolution=-1.0)
+
+
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
     cfg = EvolveConfig()
     initial = np.random.default_rng(0).normal(size=192)
-    state = ClimbState.start(initial, result(0, 0.0), "rise")
+    state = ClimbState.start(initial, result(0, 0.0), cfg)
     climber = HillClimber(cfg, state, seed=9)
     rng = np.random.default_rng(1)
     for _ in range(30):

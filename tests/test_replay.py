@@ -60,11 +60,6 @@ def test_bad_options_and_inputs_exit_2(runner, make_artefact, tmp_path, args, fr
     assert not (tmp_path / "x.h5").exists()
 
 
-def test_interactive_record_is_not_there_yet(runner, tmp_path):
-    result = runner.invoke(app, ["record", "--out", str(tmp_path / "t.h5")])
-    assert result.exit_code == 1 and "not implemented yet" in result.stderr
-
-
 def test_replays_in_two_fresh_processes_are_bit_identical(tmp_path):
     outs = []
     for k in range(2):
