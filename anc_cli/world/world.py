@@ -58,6 +58,7 @@ class World:
         self._alpha = math.radians(cfg.alpha_deg)
         self._dt = cfg.control_dt / cfg.substeps
         self._sensor_offsets = local_offsets(cfg, self.robot.facing)
+        self._poses_tick, self._poses = -1, np.zeros((cfg.n_joints, 3))
 
     # ------------------------------------------------------------------ acting
     def release(self) -> None:
@@ -111,16 +112,24 @@ class World:
 
     def sensors(self) -> np.ndarray:
         """The robot's 3n touch readings in [0, 1], bottom to top."""
-        points = sensor_points(self.robot.poses(), self._sensor_offsets)
+        points = sensor_points(self._robot_poses(), self._sensor_offsets)
         return readings(points, self.ball_position(), self.cfg.ball_radius, self.cfg.sensor_range)
 
     def sensor_points(self) -> np.ndarray:
         """World positions of the robot's sensors, m, shape (3n, 2)."""
-        return sensor_points(self.robot.poses(), self._sensor_offsets)
+        return sensor_points(self._robot_poses(), self._sensor_offsets)
+
+    def _robot_poses(self) -> np.ndarray:
+        """The robot's poses, read from pymunk once per tick (sensors, top and recorder share
+        them; nothing moves between two steps)."""
+        if self._poses_tick != self.tick:
+            self._poses = self.robot.poses()
+            self._poses_tick = self.tick
+        return self._poses
 
     def robot_poses(self) -> np.ndarray:
         """Robot segment centres and angles, shape (n_joints, 3): x, y (m), angle (rad)."""
-        return self.robot.poses()
+        return self._robot_poses()
 
     def wall_poses(self) -> np.ndarray:
         """Wall segment centres and angles, shape (wall_joints, 3)."""
@@ -128,7 +137,7 @@ class World:
 
     def robot_top(self) -> float:
         """Height of the robot's top: the highest end of its segment axes, m."""
-        poses = self.robot.poses()
+        poses = self._robot_poses()
         half = 0.5 * self.cfg.segment_length * np.abs(np.cos(poses[:, 2]))
         return float(np.max(poses[:, 1] + half))
 
