@@ -64,6 +64,10 @@ class Collection:
         return next((r for r in self.replays.get(trace, [])
                      if r.controller == "anc" and r.with_ball == with_ball), None)
 
+    def evolved_replays(self) -> list[Replay]:
+        """The evolved robots' replays with the ball, in the experiments' order."""
+        return [r for t in self.experiments if (r := self.evolved_replay(t)) is not None]
+
     @property
     def experiments(self) -> list[str]:
         """Trace stems with a run or a replay, the paper's order first."""

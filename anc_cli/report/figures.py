@@ -35,6 +35,13 @@ def _save(fig: Figure, out: Path, name: str) -> str:
     return name
 
 
+def _panels(count: int, width: float, height: float, extra: float = 0.0,
+            sharey: bool = False) -> tuple[Figure, np.ndarray]:
+    """A figure of ``count`` panels side by side, each ``width`` x ``height`` inches."""
+    fig = Figure(figsize=(width * count + extra, height), layout="constrained")
+    return fig, np.atleast_1d(fig.subplots(1, count, sharey=sharey))
+
+
 def _title(trace: str) -> str:
     return EXPERIMENTS.get(trace, f"trace {trace}")
 
@@ -66,8 +73,7 @@ def ball_height(found: Collection, out: Path) -> str | None:
     traces = [t for t in found.experiments if found.replays.get(t)]
     if not traces:
         return None
-    fig = Figure(figsize=(5 * len(traces), 4), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(traces), sharey=True))
+    fig, axes = _panels(len(traces), width=5, height=4, sharey=True)
     for ax, trace in zip(axes, traces, strict=True):
         replays = sorted(found.replays[trace], key=lambda r: list(CONTROLLER_STYLE).index(
             r.controller) if r.controller in CONTROLLER_STYLE else 9)
@@ -90,11 +96,10 @@ def ball_height(found: Collection, out: Path) -> str | None:
 
 def kymograph(found: Collection, out: Path) -> str | None:
     """Muscle commands u - 0.5 over time (x) and joint (y) for each evolved robot."""
-    replays = [r for t in found.experiments if (r := found.evolved_replay(t)) is not None]
+    replays = found.evolved_replays()
     if not replays:
         return None
-    fig = Figure(figsize=(5 * len(replays) + 1, 3.8), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(replays)))
+    fig, axes = _panels(len(replays), width=5, height=3.8, extra=1)
     image = None
     for ax, replay in zip(axes, replays, strict=True):
         u, time = replay.arrays["robot/outputs"], replay.arrays["time"]
@@ -112,11 +117,10 @@ def kymograph(found: Collection, out: Path) -> str | None:
 
 def flop5_states(found: Collection, out: Path) -> str | None:
     """Share of ticks in each 5-flop state, ball touching vs not, per evolved robot."""
-    replays = [r for t in found.experiments if (r := found.evolved_replay(t)) is not None]
+    replays = found.evolved_replays()
     if not replays:
         return None
-    fig = Figure(figsize=(5 * len(replays), 3.8), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(replays), sharey=True))
+    fig, axes = _panels(len(replays), width=5, height=3.8, sharey=True)
     states = np.arange(1, 6)
     for ax, replay in zip(axes, replays, strict=True):
         occupancy = flop5_occupancy(replay, found.evolved_replay(replay.trace, with_ball=False))
@@ -133,7 +137,7 @@ def flop5_states(found: Collection, out: Path) -> str | None:
 
 def intrinsic_share(found: Collection, out: Path) -> str | None:
     """Each module's share of the controller's activity (stacked), intrinsic ones below."""
-    replays = [r for t in found.experiments if (r := found.evolved_replay(t)) is not None]
+    replays = found.evolved_replays()
     if not replays:
         return None
     fig = Figure(figsize=(6, 4), layout="constrained")
