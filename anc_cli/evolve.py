@@ -38,6 +38,7 @@ from anc_cli.replay import replay
 from anc_cli.traces import Trace
 
 STREAMS = {"initial": 1, "mutation": 2, "noise": 3}
+COMPARES = ("paired", "stored")
 SELECTIONS = ("rise", "fitness")
 
 
@@ -56,6 +57,8 @@ class EvolveConfig:
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.01  # heights are compared to this, m (0: to the last bit)
+    compare: str = "paired"  # "paired": the parent is replayed beside its mutants, same noise;
+    # "stored": mutants are compared with the score the parent got when it was accepted
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -64,11 +67,25 @@ class EvolveConfig:
             raise ValueError(f"mutation_rate must lie in (0, 1], got {self.mutation_rate}")
         if self.children < 1:
             raise ValueError(f"children must be at least 1, got {self.children}")
+        if self.compare not in COMPARES:
+            raise ValueError(f"compare must be one of {COMPARES}, got {self.compare!r}")
         if self.resolution < 0.0:
             raise ValueError(f"resolution must be >= 0, got {self.resolution}")
 
+    @property
+    def paired(self) -> bool:
+        return self.compare == "paired"
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def noise_index(index: int, cfg: EvolveConfig) -> int:
+    """The noise stream evaluation ``index`` ran with: its own, or (paired) its generation's,
+    which its siblings and the replayed parent share. Evaluation 0 is the initial one."""
+    if index == 0 or not cfg.paired:
+        return index
+    return index - (index - 1) % cfg.children
 
 
 def mutation(size: int, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
@@ -154,8 +171,13 @@ class ClimbState:
 
 @dataclass(frozen=True)
 class Candidate:
+    """A chromosome to evaluate: a mutant (its evaluation index) or, in paired mode, the parent
+    replayed beside its generation (``parent`` set, the index of the generation's first)."""
+
     index: int
     genes: np.ndarray
+    noise: int  # the noise stream it runs with
+    parent: bool = False
 
 
 class HillClimber:
@@ -165,15 +187,22 @@ class HillClimber:
         self.cfg, self.state, self.seed = cfg, state, seed
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
-        """The mutants of generation ``ahead`` after the current one, from the current parent."""
-        first = self.state.evaluations + 1 + ahead * self.cfg.children
-        size = self.state.parent.size
-        return [Candidate(i, self.state.parent + mutation(size, self.cfg, self.seed, i))
-                for i in range(first, first + self.cfg.children)]
+        """Generation ``ahead`` after the current one, from the current parent: its mutants,
+        then (paired) the parent itself with the same noise."""
+        cfg, parent = self.cfg, self.state.parent
+        first = self.state.evaluations + 1 + ahead * cfg.children
+        batch = [Candidate(i, parent + mutation(parent.size, cfg, self.seed, i),
+                           noise_index(i, cfg)) for i in range(first, first + cfg.children)]
+        if cfg.paired:
+            batch.append(Candidate(first, parent, first, parent=True))
+        return batch
 
     def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
         """Take one generation's results (in candidate order); True if the parent changed."""
         state = self.state
+        if self.cfg.paired:  # the bar is the parent's score under this generation's noise
+            state.parent_score = results[-1].score(self.cfg)
+            candidates, results = candidates[:-1], results[:-1]
         best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
         score = results[best].score(self.cfg)
@@ -240,8 +269,8 @@ class Evaluator:
 
     def map(self, candidates: list[Candidate]) -> list[Evaluation]:
         if self._pool is None:
-            return [evaluate(self.problem, c.genes, c.index) for c in candidates]
-        futures = [self._pool.submit(_evaluate_in_worker, c.genes, c.index) for c in candidates]
+            return [_evaluated(self.problem, c) for c in candidates]
+        futures = [self._pool.submit(_evaluate_in_worker, c) for c in candidates]
         return [f.result() for f in futures]
 
     def close(self) -> None:
@@ -266,9 +295,15 @@ def _init_worker(problem: Problem) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _evaluate_in_worker(genes: np.ndarray, index: int) -> Evaluation:
+def _evaluated(problem: Problem, candidate: Candidate) -> Evaluation:
+    """A candidate's evaluation, under its noise, labelled with its own index."""
+    return dataclasses.replace(evaluate(problem, candidate.genes, candidate.noise),
+                               index=candidate.index)
+
+
+def _evaluate_in_worker(candidate: Candidate) -> Evaluation:
     assert _WORKER_PROBLEM is not None
-    return evaluate(_WORKER_PROBLEM, genes, index)
+    return _evaluated(_WORKER_PROBLEM, candidate)
 
 
 # ------------------------------------------------------------------ the driver
@@ -284,7 +319,7 @@ def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
     resumed run). The checkpoint is written every ``checkpoint_every_s`` and at the end."""
     began = time.monotonic() - elapsed_s
     last_checkpoint = time.monotonic()
-    lookahead = max(1, evaluator.workers // climber.cfg.children)
+    lookahead = max(1, evaluator.workers // (climber.cfg.children + climber.cfg.paired))
     while not (reasons := stop.reasons(climber.state, time.monotonic() - began)):
         for _ in _generations(climber, evaluator, lookahead, stop):
             if on_generation is not None:

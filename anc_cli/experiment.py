@@ -29,6 +29,7 @@ from anc_cli.evolve import (
     StopRule,
     chromosome_at,
     evaluate,
+    noise_index,
     run,
     stream,
 )
@@ -159,7 +160,8 @@ class EvolvedReplay:
 
     problem: Problem
     genes: np.ndarray
-    index: int  # the evaluation index (names the noise stream)
+    index: int  # the evaluation index
+    noise: int  # the noise stream it ran with (its own index, or its generation's if paired)
     stored_fitness: float | None  # what evolve measured, when replaying on the run's own trace
     inputs: list[InputRef]
     trace_path: Path
@@ -180,6 +182,7 @@ def evolved_replay(artefact: Path, trace_path: Path | None = None,
     on_own_trace = input_ref(trace_path).sha256 == own_trace.sha256
     problem = Problem(trace=trace, brain=brain, controller=record.controller, seed=record.seed)
     return EvolvedReplay(problem=problem, genes=genes, index=index,
+                         noise=noise_index(index, record.evolve),
                          stored_fitness=fitness if on_own_trace else None,
                          inputs=[input_ref(artefact), input_ref(trace_path), *weight_refs],
                          trace_path=trace_path)

@@ -69,7 +69,7 @@ def player_robot(artefact: Path | None,
         cfg = WorldConfig()
         return make_baseline(baseline, cfg), cfg, baseline
     chosen = evolved_replay(artefact)
-    robot = make_controller(chosen.problem, chosen.genes, chosen.index)
+    robot = make_controller(chosen.problem, chosen.genes, chosen.noise)
     return robot, chosen.problem.trace.world, f"anc:{artefact}"
 
 

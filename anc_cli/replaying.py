@@ -49,7 +49,7 @@ def replay_evolved(artefact: Path, trace_path: Path | None = None,
     """Replay the best (or the ``accepted``-th accepted) chromosome of an evolution run with
     the noise of the evaluation that measured it: its fitness is the stored one, exactly."""
     chosen = evolved_replay(artefact, trace_path, weights_dir, accepted)
-    controller = make_controller(chosen.problem, chosen.genes, chosen.index)
+    controller = make_controller(chosen.problem, chosen.genes, chosen.noise)
     recorder = TrajectoryRecorder(controller)
     result = replay(chosen.problem.trace, controller, recorder, with_ball)
     summary = dict(result.summary(), controller="anc", artefact=str(artefact), ball=with_ball,

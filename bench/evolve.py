@@ -1,8 +1,10 @@
 """Evolution speed: evaluations/s with 1 and 2 workers, and an evaluation against bare physics.
 
 Side by side in one run, on the shipped low trace (20 s), with the golden weights:
-(a) the same 12 mutant evaluations of one run with 1 worker and with 2 (speculative) workers:
-    evaluations/s of each, and their ratio;
+(a) the same 12 mutants of one run with 1 worker and with 2 workers: mutants/s of each and
+    their ratio, for both comparisons (``paired``, the default: each generation also replays the
+    parent, so 2 workers run a mutant and its parent side by side; ``stored``: the second worker
+    evaluates the next generation speculatively);
 (b) one evaluation of the initial chromosome against the bare ``space.step`` calls it contains
     (ticks x substeps on an identical world): the ratio is the cost of sensors, nets, n-flops
     and our tick around pymunk.
@@ -36,13 +38,13 @@ def problem() -> Problem:
                         ControllerConfig(), seed=0)[0]
 
 
-def evaluations_per_second(p: Problem, workers: int) -> float:
+def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
     genes = initial_of(p)
-    state = ClimbState.start(genes, evaluate(p, genes, 0), EvolveConfig())
+    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
     with Evaluator(p, workers) as evaluator:
-        evaluator.map(HillClimber(EvolveConfig(), state, 0).ask())  # warm the pool up
+        evaluator.map(HillClimber(cfg, state, 0).ask())  # warm the pool up
         start = time.perf_counter()
-        run(HillClimber(EvolveConfig(), state, 0), evaluator, StopRule(evaluations=EVALUATIONS))
+        run(HillClimber(cfg, state, 0), evaluator, StopRule(evaluations=EVALUATIONS))
         return EVALUATIONS / (time.perf_counter() - start)
 
 
@@ -62,11 +64,12 @@ def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
 
 def main() -> None:
     p = problem()
-    one = evaluations_per_second(p, 1)
-    two = evaluations_per_second(p, 2)
+    for compare in ("paired", "stored"):
+        cfg = EvolveConfig(compare=compare)
+        one, two = mutants_per_second(p, 1, cfg), mutants_per_second(p, 2, cfg)
+        print(f"{compare:6s} mutants/s, 1 worker: {one:6.2f}   2 workers: {two:6.2f}   "
+              f"ratio 2/1: {two / one:5.2f}")
     full, bare, ticks = one_evaluation_against_bare_physics(p)
-    print(f"evaluations/s, 1 worker:  {one:8.2f}")
-    print(f"evaluations/s, 2 workers: {two:8.2f}   ratio 2/1: {two / one:5.2f}")
     print(f"one evaluation: {ticks} ticks in {full:.3f} s; bare physics of those ticks "
           f"{bare:.3f} s; ratio {full / bare:5.2f}")
 

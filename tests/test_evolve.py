@@ -28,6 +28,7 @@ from anc_cli.evolve import (
     StopRule,
     chromosome_at,
     mutation,
+    noise_index,
 )
 from anc_cli.traces import read_trace, write_trace
 
@@ -66,7 +67,7 @@ def result(index: int, rise: float) -> Evaluation:
 
 @pytest.mark.parametrize("selection", ["rise", "fitness"])
 def test_tell_keeps_a_mutant_at_least_as_good_and_the_first_best_of_a_generation(selection):
-    cfg = EvolveConfig(children=3, selection=selection)
+    cfg = EvolveConfig(children=3, selection=selection, compare="stored")
     state = ClimbState.start(np.zeros(4), result(0, 0.2), cfg)
     climber = HillClimber(cfg, state, seed=0)
     batch = climber.ask()
@@ -84,7 +85,7 @@ def test_tell_keeps_a_mutant_at_least_as_good_and_the_first_best_of_a_generation
 def test_selection_on_the_rise_prefers_a_held_ball_to_a_dropped_one():
     """Both score 0 as SPEC fitness; by the rise the sinking ball beats the dropped one."""
     for selection, kept in (("rise", False), ("fitness", True)):
-        cfg = EvolveConfig(selection=selection)
+        cfg = EvolveConfig(selection=selection, compare="stored")
         state = ClimbState.start(np.zeros(4), result(0, -0.02), cfg)
         climber = HillClimber(cfg, state, seed=0)
         batch = climber.ask()
@@ -93,9 +94,30 @@ def test_selection_on_the_rise_prefers_a_held_ball_to_a_dropped_one():
         EvolveConfig(selection="luck")
 
 
+def test_paired_comparison_replays_the_parent_with_the_generations_noise():
+    """A lucky parent cannot block its mutants: each generation replays it beside them."""
+    cfg = EvolveConfig(children=2, compare="paired")
+    state = ClimbState.start(np.zeros(4), result(0, 0.70), cfg)  # a lucky first score
+    climber = HillClimber(cfg, state, seed=0)
+    batch = climber.ask()
+    assert [(c.index, c.noise, c.parent) for c in batch] == [(1, 1, False), (2, 1, False),
+                                                             (1, 1, True)]
+    assert np.array_equal(batch[-1].genes, state.parent)
+    # under this noise the parent only holds the ball (0.0); the second mutant does as well
+    assert climber.tell(batch, [result(1, -0.8), result(2, 0.0), result(1, 0.0)])
+    assert state.parent_index == 2 and state.evaluations == 2 and state.accepted == 1
+    batch = climber.ask()
+    assert [(c.index, c.noise) for c in batch] == [(3, 3), (4, 3), (3, 3)]
+    assert not climber.tell(batch, [result(3, 0.1), result(4, 0.2), result(3, 0.3)])
+    assert state.parent_score == pytest.approx(0.3) and state.evaluations == 4
+    assert [noise_index(i, cfg) for i in range(6)] == [0, 1, 1, 3, 3, 5]
+    with pytest.raises(ValueError, match="compare"):
+        EvolveConfig(compare="never")
+
+
 def test_heights_are_compared_to_the_resolution():
     """A held ball a few micrometres lower (another noise draw) is as good as its parent."""
-    cfg = EvolveConfig(resolution=0.01)
+    cfg = EvolveConfig(resolution=0.01, compare="stored")
     state = ClimbState.start(np.zeros(4), result(0, 0.000031), cfg)
     climber = HillClimber(cfg, state, seed=0)
     assert climber.tell(climber.ask(), [result(1, -0.000012)])  # same centimetre: neutral
@@ -115,8 +137,8 @@ def test_the_history_rebuilds_every_accepted_chromosome_exactly():
     rng = np.random.default_rng(1)
     for _ in range(30):
         batch: list[Candidate] = climber.ask()
-        rise = state.parent_score - (0.0 if rng.uniform() < 0.4 else 1.0)  # ties accepted
-        climber.tell(batch, [result(batch[0].index, rise)])
+        rise = -(0.0 if rng.uniform() < 0.4 else 1.0)  # ties with the replayed parent: kept
+        climber.tell(batch, [result(batch[0].index, rise), result(batch[0].index, 0.0)])
     assert state.accepted > 3
     rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, seed=9)
     assert np.array_equal(rebuilt, state.parent)
