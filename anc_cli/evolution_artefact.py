@@ -69,7 +69,7 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
               "world": world.to_dict(), "layout": layout.to_dict()}
     meta = {"evaluations": state.evaluations, "accepted": state.accepted,
             "best_fitness": state.parent_fitness, "best_index": state.parent_index,
-            "best_score": state.parent_score,
+            "best_score": state.parent_score, "best_samples": state.parent_samples,
             "elapsed_s": elapsed_s, "done": done}
     return write_artefact(path, EVOLUTION.kind, datasets, config=config, seed=seed,
                           inputs=inputs, meta=meta, summary=summary)
@@ -89,6 +89,7 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
             parent_fitness=float(meta["best_fitness"]),
             parent_index=int(meta["best_index"]),
             parent_score=float(meta["best_score"]),
+            parent_samples=int(meta.get("best_samples", 1)),
             evaluations=int(meta["evaluations"]),
             accepted=int(meta["accepted"]),
             history_evaluation=[int(v) for v in artefact["history/evaluation"]],

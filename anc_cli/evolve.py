@@ -38,7 +38,7 @@ from anc_cli.replay import replay
 from anc_cli.traces import Trace
 
 STREAMS = {"initial": 1, "mutation": 2, "noise": 3}
-COMPARES = ("paired", "stored")
+COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
 
 
@@ -57,8 +57,9 @@ class EvolveConfig:
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.01  # heights are compared to this, m (0: to the last bit)
-    compare: str = "paired"  # "paired": the parent is replayed beside its mutants, same noise;
-    # "stored": mutants are compared with the score the parent got when it was accepted
+    compare: str = "mean"  # "mean": each generation replays the parent too (same noise as its
+    # mutants) and the mutants must reach the mean of all its replays; "stored": the score the
+    # parent got when it was accepted (the paper's rule, blind to a lucky draw)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -73,17 +74,17 @@ class EvolveConfig:
             raise ValueError(f"resolution must be >= 0, got {self.resolution}")
 
     @property
-    def paired(self) -> bool:
-        return self.compare == "paired"
+    def replays_parent(self) -> bool:
+        return self.compare == "mean"
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
 
 def noise_index(index: int, cfg: EvolveConfig) -> int:
-    """The noise stream evaluation ``index`` ran with: its own, or (paired) its generation's,
+    """The noise stream evaluation ``index`` ran with: its own, or ("mean") its generation's,
     which its siblings and the replayed parent share. Evaluation 0 is the initial one."""
-    if index == 0 or not cfg.paired:
+    if index == 0 or not cfg.replays_parent:
         return index
     return index - (index - 1) % cfg.children
 
@@ -153,7 +154,8 @@ class ClimbState:
     parent: np.ndarray
     parent_fitness: float
     parent_index: int
-    parent_score: float = 0.0
+    parent_score: float = 0.0  # what mutants must reach (see EvolveConfig.compare)
+    parent_samples: int = 1  # replays of the parent that parent_score averages
     evaluations: int = 0
     accepted: int = 0
     history_evaluation: list[int] = field(default_factory=list)
@@ -171,7 +173,7 @@ class ClimbState:
 
 @dataclass(frozen=True)
 class Candidate:
-    """A chromosome to evaluate: a mutant (its evaluation index) or, in paired mode, the parent
+    """A chromosome to evaluate: a mutant (its evaluation index) or ("mean") the parent
     replayed beside its generation (``parent`` set, the index of the generation's first)."""
 
     index: int
@@ -188,20 +190,22 @@ class HillClimber:
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
         """Generation ``ahead`` after the current one, from the current parent: its mutants,
-        then (paired) the parent itself with the same noise."""
+        then ("mean") the parent itself with the same noise."""
         cfg, parent = self.cfg, self.state.parent
         first = self.state.evaluations + 1 + ahead * cfg.children
         batch = [Candidate(i, parent + mutation(parent.size, cfg, self.seed, i),
                            noise_index(i, cfg)) for i in range(first, first + cfg.children)]
-        if cfg.paired:
+        if cfg.replays_parent:
             batch.append(Candidate(first, parent, first, parent=True))
         return batch
 
     def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
         """Take one generation's results (in candidate order); True if the parent changed."""
         state = self.state
-        if self.cfg.paired:  # the bar is the parent's score under this generation's noise
-            state.parent_score = results[-1].score(self.cfg)
+        if self.cfg.replays_parent:  # the bar: the mean of all the parent's replays so far
+            n = state.parent_samples
+            state.parent_score = (n * state.parent_score + results[-1].score(self.cfg)) / (n + 1)
+            state.parent_samples = n + 1
             candidates, results = candidates[:-1], results[:-1]
         best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
@@ -210,7 +214,7 @@ class HillClimber:
             return False
         state.parent = candidates[best].genes
         state.parent_fitness = results[best].fitness
-        state.parent_score = score
+        state.parent_score, state.parent_samples = score, 1
         state.parent_index = candidates[best].index
         state.accepted += 1
         state.history_evaluation.append(candidates[best].index)
@@ -319,7 +323,7 @@ def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
     resumed run). The checkpoint is written every ``checkpoint_every_s`` and at the end."""
     began = time.monotonic() - elapsed_s
     last_checkpoint = time.monotonic()
-    lookahead = max(1, evaluator.workers // (climber.cfg.children + climber.cfg.paired))
+    lookahead = max(1, evaluator.workers // (climber.cfg.children + climber.cfg.replays_parent))
     while not (reasons := stop.reasons(climber.state, time.monotonic() - began)):
         for _ in _generations(climber, evaluator, lookahead, stop):
             if on_generation is not None:

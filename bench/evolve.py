@@ -2,7 +2,7 @@
 
 Side by side in one run, on the shipped low trace (20 s), with the golden weights:
 (a) the same 12 mutants of one run with 1 worker and with 2 workers: mutants/s of each and
-    their ratio, for both comparisons (``paired``, the default: each generation also replays the
+    their ratio, for both comparisons (``mean``, the default: each generation also replays the
     parent, so 2 workers run a mutant and its parent side by side; ``stored``: the second worker
     evaluates the next generation speculatively);
 (b) one evaluation of the initial chromosome against the bare ``space.step`` calls it contains
@@ -64,7 +64,7 @@ def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
 
 def main() -> None:
     p = problem()
-    for compare in ("paired", "stored"):
+    for compare in ("mean", "stored"):
         cfg = EvolveConfig(compare=compare)
         one, two = mutants_per_second(p, 1, cfg), mutants_per_second(p, 2, cfg)
         print(f"{compare:6s} mutants/s, 1 worker: {one:6.2f}   2 workers: {two:6.2f}   "

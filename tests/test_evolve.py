@@ -94,22 +94,24 @@ def test_selection_on_the_rise_prefers_a_held_ball_to_a_dropped_one():
         EvolveConfig(selection="luck")
 
 
-def test_paired_comparison_replays_the_parent_with_the_generations_noise():
-    """A lucky parent cannot block its mutants: each generation replays it beside them."""
-    cfg = EvolveConfig(children=2, compare="paired")
+def test_the_parent_is_replayed_and_mutants_must_reach_its_mean():
+    """A lucky parent cannot block its mutants: each generation replays it beside them, and
+    they compete with the mean of all its replays."""
+    cfg = EvolveConfig(children=2, compare="mean")
     state = ClimbState.start(np.zeros(4), result(0, 0.70), cfg)  # a lucky first score
     climber = HillClimber(cfg, state, seed=0)
     batch = climber.ask()
     assert [(c.index, c.noise, c.parent) for c in batch] == [(1, 1, False), (2, 1, False),
                                                              (1, 1, True)]
     assert np.array_equal(batch[-1].genes, state.parent)
-    # under this noise the parent only holds the ball (0.0); the second mutant does as well
-    assert climber.tell(batch, [result(1, -0.8), result(2, 0.0), result(1, 0.0)])
-    assert state.parent_index == 2 and state.evaluations == 2 and state.accepted == 1
+    # replayed, the parent only holds the ball: its mean falls to 0.35
+    assert not climber.tell(batch, [result(1, -0.8), result(2, 0.3), result(1, 0.0)])
+    assert state.parent_score == pytest.approx(0.35) and state.parent_samples == 2
     batch = climber.ask()
     assert [(c.index, c.noise) for c in batch] == [(3, 3), (4, 3), (3, 3)]
-    assert not climber.tell(batch, [result(3, 0.1), result(4, 0.2), result(3, 0.3)])
-    assert state.parent_score == pytest.approx(0.3) and state.evaluations == 4
+    assert climber.tell(batch, [result(3, 0.1), result(4, 0.25), result(3, 0.0)])  # mean 0.23
+    assert state.parent_index == 4 and state.evaluations == 4 and state.accepted == 1
+    assert state.parent_score == pytest.approx(0.25) and state.parent_samples == 1
     assert [noise_index(i, cfg) for i in range(6)] == [0, 1, 1, 3, 3, 5]
     with pytest.raises(ValueError, match="compare"):
         EvolveConfig(compare="never")
