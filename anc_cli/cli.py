@@ -233,8 +233,9 @@ def evolve(
                                                     help="Stop after this many mutants.")] = None,
     minutes: Annotated[float | None, typer.Option("--minutes", min=0.0,
                                                   help="Stop after this many minutes.")] = None,
-    target: Annotated[float | None, typer.Option("--target",
-                                                 help="Stop at this fitness (m).")] = None,
+    target: Annotated[float | None, typer.Option(
+        "--target", help="Stop at this fitness (m): when 3 replays of the parent average it.")]
+    = None,
     seed: SeedOption = 0,
     workers: Annotated[int, typer.Option("--workers", min=1,
                                          help="Evaluation processes (default: all cores).")]

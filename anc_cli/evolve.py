@@ -243,8 +243,13 @@ class StopRule:
     evaluations: int | None = None
     minutes: float | None = None
     target: float | None = None
+    confirm: int = 3  # with the parent replayed: the target must hold over this many replays
 
-    def reasons(self, state: ClimbState, elapsed_s: float) -> list[str]:
+    def reasons(self, state: ClimbState, elapsed_s: float, replays_parent: bool = False
+                ) -> list[str]:
+        """The rules that fired. With ``replays_parent`` the target is met when the mean of
+        the parent's replays reaches it, over at least ``confirm`` replays (one lucky draw
+        does not end a run); otherwise when the parent's fitness does."""
         fired = []
         if self.accepted is not None and state.accepted >= self.accepted:
             fired.append(f"accepted {state.accepted} >= {self.accepted}")
@@ -252,12 +257,17 @@ class StopRule:
             fired.append(f"evaluations {state.evaluations} >= {self.evaluations}")
         if self.minutes is not None and elapsed_s >= 60.0 * self.minutes:
             fired.append(f"minutes {elapsed_s / 60:.2f} >= {self.minutes}")
-        if self.target is not None and state.parent_fitness >= self.target:
+        if self.target is not None and replays_parent:
+            if state.parent_samples >= self.confirm and state.parent_score >= self.target:
+                fired.append(f"mean of {state.parent_samples} replays "
+                             f"{state.parent_score:.4f} >= target {self.target}")
+        elif self.target is not None and state.parent_fitness >= self.target:
             fired.append(f"fitness {state.parent_fitness:.4f} >= target {self.target}")
         return fired
 
     def is_set(self) -> bool:
-        return any(v is not None for v in dataclasses.astuple(self))
+        return any(v is not None for v in (self.accepted, self.evaluations, self.minutes,
+                                            self.target))
 
 
 # ------------------------------------------------------------------ evaluators
@@ -324,7 +334,9 @@ def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
     began = time.monotonic() - elapsed_s
     last_checkpoint = time.monotonic()
     lookahead = max(1, evaluator.workers // (climber.cfg.children + climber.cfg.replays_parent))
-    while not (reasons := stop.reasons(climber.state, time.monotonic() - began)):
+    replays_parent = climber.cfg.replays_parent
+    while not (reasons := stop.reasons(climber.state, time.monotonic() - began,
+                                       replays_parent)):
         for _ in _generations(climber, evaluator, lookahead, stop):
             if on_generation is not None:
                 on_generation(climber.state, time.monotonic() - began)

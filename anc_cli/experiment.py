@@ -93,8 +93,8 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
     def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
         summary.clear()
         rate = (state.evaluations - evaluations_before) / max(time.monotonic() - began, 1e-9)
-        summary.update(_summary(state, request, elapsed_s,
-                                request.stop.reasons(state, elapsed_s), rate))
+        fired = request.stop.reasons(state, elapsed_s, request.evolve.replays_parent)
+        summary.update(_summary(state, request, elapsed_s, fired, rate))
         write_evolution(request.out, state, initial, evolve=request.evolve,
                         controller=request.controller, world=trace.world, layout=layout,
                         seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
@@ -112,7 +112,9 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
     return {
         "best_fitness": state.parent_fitness,
         "best_score": state.parent_score,
+        "best_replays": state.parent_samples,
         "selection": request.evolve.selection,
+        "compare": request.evolve.compare,
         "best_index": state.parent_index,
         "won": state.history_outcome[-1] == "won",
         "initial_fitness": state.history_fitness[0],

@@ -152,6 +152,13 @@ def test_stop_rules():
     assert not StopRule(accepted=4, evaluations=11).reasons(state, 0.0)
     assert StopRule(minutes=1.0).reasons(state, 61.0)
     assert StopRule(target=0.5).reasons(state, 0.0)
+    # with the parent replayed, one lucky win is not enough: 3 replays must average the target
+    assert not StopRule(target=0.5).reasons(state, 0.0, replays_parent=True)
+    state.parent_score, state.parent_samples = 0.6, 2
+    assert not StopRule(target=0.5).reasons(state, 0.0, replays_parent=True)
+    state.parent_samples = 3
+    assert StopRule(target=0.5).reasons(state, 0.0, replays_parent=True)
+    assert not StopRule().is_set() and StopRule(target=0.5).is_set()
     assert not StopRule().is_set()
 
 

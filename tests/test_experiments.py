@@ -34,9 +34,6 @@ def wins_on_fresh_noise(artefact: Path, accepted: int | None = None) -> int:
     return sum(evaluate(chosen.problem, chosen.genes, i).outcome == "won" for i in FRESH_NOISE)
 
 
-@pytest.mark.xfail(reason="issue 5 open: seed 0 wins at evaluation 2,546 (budget 3,000), but "
-                          "only under that evaluation's noise; seeds 1 and 2 not yet run",
-                   strict=False)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_path):
     out = tmp_path / f"low-{seed}.h5"
