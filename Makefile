@@ -17,7 +17,7 @@ NOBALL_REPLAYS := $(ART)/replay-low-noball.h5 $(ART)/replay-high-noball.h5
 WORKERS ?= 2
 # the experiments' budgets: stop at the first win (fitness >= 0.7 m) or after N mutants
 BUDGET_low ?= --target 0.7 --evaluations 3000
-BUDGET_high ?= --evaluations 300
+BUDGET_high ?= --evaluations 1500
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000

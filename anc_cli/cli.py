@@ -243,6 +243,13 @@ def evolve(
     children: Annotated[int, typer.Option("--children", min=1,
                                           help="Mutants per generation (1: the paper's (1+1)).")]
     = 1,
+    compare: Annotated[str, typer.Option(
+        "--compare", help="stored: mutants face the parent's score when it was accepted (the "
+        "paper); mean: the parent is replayed every generation and they face its mean.")]
+    = "stored",
+    resolution: Annotated[float, typer.Option(
+        "--resolution", min=0.0, help="Compare heights to this, m (0: to the last bit).")]
+    = 0.0,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -260,11 +267,18 @@ def evolve(
     if not stop.is_set():
         raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
     request = EvolveRequest(trace=trace, weights_dir=weights_dir, out=out, seed=seed,
-                            workers=workers, evolve=EvolveConfig(children=children), stop=stop,
-                            resume=resume, checkpoint_every_s=checkpoint_seconds)
+                            workers=workers, evolve=_evolve_config(children, compare, resolution),
+                            stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)
     _report(dict(summary, out=str(out)), as_json, quiet)
+
+
+def _evolve_config(children: int, compare: str, resolution: float) -> EvolveConfig:
+    try:
+        return EvolveConfig(children=children, compare=compare, resolution=resolution)
+    except ValueError as err:
+        raise CliError(f"anc evolve: {err}") from None
 
 
 @app.command(epilog="Examples: anc replay artefacts/evolved-low.h5 --out "

@@ -56,10 +56,10 @@ class EvolveConfig:
     mutation_size: float = 0.10  # a change is uniform in +- this
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
-    resolution: float = 0.01  # heights are compared to this, m (0: to the last bit)
-    compare: str = "mean"  # "mean": each generation replays the parent too (same noise as its
-    # mutants) and the mutants must reach the mean of all its replays; "stored": the score the
-    # parent got when it was accepted (the paper's rule, blind to a lucky draw)
+    resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
+    compare: str = "stored"  # "stored": the score the parent got when it was accepted (the
+    # paper's rule, blind to a lucky draw); "mean": each generation replays the parent too
+    # (same noise as its mutants) and the mutants must reach the mean of all its replays
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:

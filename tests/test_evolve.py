@@ -132,7 +132,7 @@ def test_heights_are_compared_to_the_resolution():
 
 
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
-    cfg = EvolveConfig()
+    cfg = EvolveConfig(compare="mean")
     initial = np.random.default_rng(0).normal(size=192)
     state = ClimbState.start(initial, result(0, 0.0), cfg)
     climber = HillClimber(cfg, state, seed=9)
@@ -163,18 +163,41 @@ def test_stop_rules():
 
 
 # ------------------------------------------------------------------ the command
-@pytest.mark.parametrize("children", [1, 3])
-def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path, children):
+@pytest.mark.parametrize(("children", "compare"), [(1, "stored"), (3, "stored"), (1, "mean"),
+                                                   (2, "mean")])
+def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path, children,
+                                                 compare):
     for workers in ("1", "2"):
         result = runner.invoke(app, evolve_args(short_trace, tmp_path / f"w{workers}.h5",
                                                 "--evaluations", "12", "--seed", "5",
                                                 "--children", str(children),
+                                                "--compare", compare, "--resolution", "0.01",
                                                 "--workers", workers))
         assert result.exit_code == 0, result.output
     assert same_run(tmp_path / "w1.h5", tmp_path / "w2.h5")
     summary = json.loads(result.stdout)
     assert summary["evaluations"] == 12 and summary["workers"] == 2
+    assert summary["compare"] == compare
     assert read_evolution(tmp_path / "w1.h5").evolve.children == children
+
+
+def test_a_mean_run_replays_to_its_stored_fitness(runner, short_trace, tmp_path):
+    out = tmp_path / "m.h5"
+    result = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "10",
+                                            "--compare", "mean", "--children", "2"))
+    assert result.exit_code == 0, result.output
+    for accepted in range(len(read_evolution(out).state.history_evaluation)):
+        replayed = runner.invoke(app, ["replay", str(out), "--accepted", str(accepted),
+                                       "--json", "-q"])
+        summary = json.loads(replayed.stdout)
+        assert summary["fitness"] == summary["stored_fitness"]
+
+
+def test_an_impossible_climber_is_one_line(runner, short_trace, tmp_path):
+    result = runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5", "--evaluations", "2",
+                                            "--compare", "luck"))
+    assert result.exit_code == 2 and "compare" in result.output
+    assert not (tmp_path / "x.h5").exists()
 
 
 def test_info_gives_the_evolution_summary(runner, short_trace, tmp_path):
