@@ -7,10 +7,15 @@ h_f - h_i (``selection="rise"``, the default) or SPEC §6's fitness, the rise cl
 (``selection="fitness"``). Clipped, every dropped or held ball scores the same 0, the climber
 accepts every such mutant and drifts, and the drift wears the pretrained wave away; the
 unclipped rise still prefers a held ball to a dropped one. The fitness is what is reported.
+Scores can be compared to a resolution (``resolution``, m). The parent's score is the one it
+had when accepted (``compare="stored"``, the paper's rule) or, with ``compare="mean"``, the
+mean of it and of a replay of the parent in every generation since (same noise as the
+generation's mutants), so a parent that won by a lucky draw is found out.
 
 Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
 from 1) draws its mutation from the stream (seed, "mutation", i) and its neuron noise from
-(seed, "noise", i). So a run depends on nothing but its seed and its inputs: not on the number
+(seed, "noise", :func:`noise_index` (i)): i itself, or with ``"mean"`` its generation's first
+index. So a run depends on nothing but its seed and its inputs: not on the number
 of workers, not on where it was stopped and resumed, and any evaluation can be replayed exactly
 from its index.
 
