@@ -65,6 +65,7 @@ def findings(found: Collection) -> list[Finding]:
     idle = [r for t in found.experiments
             if (r := found.evolved_replay(t, with_ball=False)) is not None]
     return [_lifts_out(low, run_low), _high_rises(high), _less_wave(low, high),
+            _fewer_wave_ticks(low, high),
             _default_mode(idle, [r for r in (low, high) if r is not None]),
             _ball_starts_wave(low, high), _dark_energy(low, high)]
 
@@ -91,16 +92,24 @@ def _high_rises(high) -> Finding:
 
 
 def _less_wave(low, high) -> Finding:
-    claim = ("High-activity human: the robot stays upright with markedly less wave "
-             f"(here: at most {MARKEDLY_LESS:.0%} of the low robot's)")
+    claim = ("High-activity human: the robot stays upright with markedly less wave, mean "
+             f"|u - 0.5| (here: at most {MARKEDLY_LESS:.0%} of the low robot's)")
     if low is None or high is None:
         return Finding(claim, "needs both evolved replays", None)
-    lo, hi = low.figures, high.figures
-    ratio = hi["wave_activity"] / lo["wave_activity"] if lo["wave_activity"] else float("inf")
-    text = (f"mean |u - 0.5| {hi['wave_activity']:.3f} vs {lo['wave_activity']:.3f} "
-            f"(ratio {ratio:.2f}); state-3 share {hi['wave_share']:.2f} vs {lo['wave_share']:.2f}")
-    return Finding(claim, text, ratio <= MARKEDLY_LESS
-                   and hi["wave_share"] <= MARKEDLY_LESS * lo["wave_share"])
+    lo, hi = low.figures["wave_activity"], high.figures["wave_activity"]
+    ratio = hi / lo if lo else float("inf")
+    return Finding(claim, f"{hi:.3f} vs {lo:.3f} (ratio {ratio:.2f})", ratio <= MARKEDLY_LESS)
+
+
+def _fewer_wave_ticks(low, high) -> Finding:
+    claim = ("High-activity human: markedly fewer ticks in state 3, the wave "
+             f"(here: at most {MARKEDLY_LESS:.0%} of the low robot's share)")
+    if low is None or high is None:
+        return Finding(claim, "needs both evolved replays", None)
+    lo, hi = low.figures["wave_share"], high.figures["wave_share"]
+    return Finding(claim, f"{hi:.2f} vs {lo:.2f} of the ticks after the release (the 5-flop's "
+                   "wiring is fixed; the ball touches the robot throughout)",
+                   hi <= MARKEDLY_LESS * lo)
 
 
 def _default_mode(idle: list, played: list) -> Finding:
