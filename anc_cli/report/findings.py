@@ -91,25 +91,27 @@ def _high_rises(high) -> Finding:
                    f["rise_m"] > 0)
 
 
-def _less_wave(low, high) -> Finding:
-    claim = ("High-activity human: the robot stays upright with markedly less wave, mean "
-             f"|u - 0.5| (here: at most {MARKEDLY_LESS:.0%} of the low robot's)")
+def _markedly_less(claim: str, figure: str, low, high, unit: str = "") -> Finding:
+    """The high-trace robot's ``figure`` against the low-trace robot's: at most
+    ``MARKEDLY_LESS`` of it."""
+    claim = f"{claim} (here: at most {MARKEDLY_LESS:.0%} of the low robot's)"
     if low is None or high is None:
         return Finding(claim, "needs both evolved replays", None)
-    lo, hi = low.figures["wave_activity"], high.figures["wave_activity"]
+    lo, hi = low.figures[figure], high.figures[figure]
     ratio = hi / lo if lo else float("inf")
-    return Finding(claim, f"{hi:.3f} vs {lo:.3f} (ratio {ratio:.2f})", ratio <= MARKEDLY_LESS)
+    return Finding(claim, f"{hi:.3f} vs {lo:.3f} (ratio {ratio:.2f}){unit}",
+                   ratio <= MARKEDLY_LESS)
+
+
+def _less_wave(low, high) -> Finding:
+    return _markedly_less("High-activity human: the robot stays upright with markedly less "
+                          "wave, mean |u - 0.5|", "wave_activity", low, high)
 
 
 def _fewer_wave_ticks(low, high) -> Finding:
-    claim = ("High-activity human: markedly fewer ticks in state 3, the wave "
-             f"(here: at most {MARKEDLY_LESS:.0%} of the low robot's share)")
-    if low is None or high is None:
-        return Finding(claim, "needs both evolved replays", None)
-    lo, hi = low.figures["wave_share"], high.figures["wave_share"]
-    return Finding(claim, f"{hi:.2f} vs {lo:.2f} of the ticks after the release (the 5-flop's "
-                   "wiring is fixed; the ball touches the robot throughout)",
-                   hi <= MARKEDLY_LESS * lo)
+    return _markedly_less("High-activity human: markedly fewer ticks in state 3, the wave",
+                          "wave_share", low, high, "; the 5-flop's wiring is fixed and the "
+                          "ball touches the robot throughout")
 
 
 def _default_mode(idle: list, played: list) -> Finding:
