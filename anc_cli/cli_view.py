@@ -19,7 +19,7 @@ from anc_cli.baselines import Controller
 from anc_cli.canvas import Cell, draw_scene
 from anc_cli.config import WorldConfig
 from anc_cli.live import LiveGame, play_live
-from anc_cli.scene import Box, Scene, scene_of, view_box, world_scene
+from anc_cli.scene import Box, Scene, scene_at, view_box, world_scene
 from anc_cli.terminal import keys_from_terminal
 from anc_cli.world.world import World, default_ball_start
 
@@ -105,9 +105,8 @@ def play_trajectory(arrays: dict, cfg: WorldConfig, outcome: str | None, speed: 
     frames = [*range(0, ticks, every)]
     if frames[-1] != ticks - 1:
         frames.append(ticks - 1)
-    scenes = ((scene_of(arrays["robot/poses"][t], arrays["wall/poses"][t],
-                        arrays["ball/position"][t], arrays["time"][t], cfg),
-               trajectory_status(arrays, t, outcome)) for t in frames)
+    scenes = ((scene_at(arrays, t, cfg), trajectory_status(arrays, t, outcome))
+              for t in frames)
     play(scenes, view_box(cfg), speed)
 
 

@@ -207,11 +207,14 @@ class HillClimber:
     def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
         """Take one generation's results (in candidate order); True if the parent changed."""
         state = self.state
-        if self.cfg.replays_parent:  # the bar: the mean of all the parent's replays so far
+        replayed = [r for c, r in zip(candidates, results, strict=True) if c.parent]
+        for again in replayed:  # ("mean") the bar: the mean of all the parent's replays so far
             n = state.parent_samples
-            state.parent_score = (n * state.parent_score + results[-1].score(self.cfg)) / (n + 1)
+            state.parent_score = (n * state.parent_score + again.score(self.cfg)) / (n + 1)
             state.parent_samples = n + 1
-            candidates, results = candidates[:-1], results[:-1]
+        if replayed:
+            kept = [k for k, c in enumerate(candidates) if not c.parent]
+            candidates, results = [candidates[k] for k in kept], [results[k] for k in kept]
         best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
         score = results[best].score(self.cfg)

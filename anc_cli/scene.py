@@ -75,9 +75,14 @@ def world_scene(world: World) -> Scene:
                     world.cfg)
 
 
+def scene_at(arrays: dict[str, np.ndarray], t: int, cfg: WorldConfig) -> Scene:
+    """The scene of tick ``t`` of a trajectory artefact's datasets."""
+    return scene_of(arrays["robot/poses"][t], arrays["wall/poses"][t],
+                    arrays["ball/position"][t], arrays["time"][t], cfg)
+
+
 def trajectory_scenes(arrays: dict[str, np.ndarray], cfg: WorldConfig,
                       every: int = 1) -> Iterator[Scene]:
     """Scenes of a trajectory artefact's ticks 0, every, 2 * every, ..."""
     for t in range(0, len(arrays["time"]), max(1, every)):
-        yield scene_of(arrays["robot/poses"][t], arrays["wall/poses"][t],
-                       arrays["ball/position"][t], arrays["time"][t], cfg)
+        yield scene_at(arrays, t, cfg)
