@@ -15,10 +15,11 @@ EVOLVED := $(ART)/evolved-low.h5 $(ART)/evolved-high.h5
 EVOLVED_REPLAYS := $(ART)/replay-low.h5 $(ART)/replay-high.h5
 NOBALL_REPLAYS := $(ART)/replay-low-noball.h5 $(ART)/replay-high-noball.h5
 WORKERS ?= 2
-# the experiments' budgets: stop at the first win (fitness >= 0.7 m) or after N mutants. On the
-# high trace the human wins every game the robot does not spoil, so the runs compare winners:
-# heights to 1 cm (see README, "Where the experiments stand")
-BUDGET_low ?= --target 0.7 --evaluations 3000
+# the experiments' budgets, in mutants. The low run goes on past its first win, which is often
+# a lucky draw, and its winners become reliable ones. On the high trace the human wins every
+# game the robot does not spoil, so the runs compare winners: heights to 1 cm (see README,
+# "Where the experiments stand")
+BUDGET_low ?= --evaluations 800
 BUDGET_high ?= --evaluations 1500 --resolution 0.01
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
 PAPER_low := --evaluations 19000

@@ -234,7 +234,8 @@ def evolve(
     minutes: Annotated[float | None, typer.Option("--minutes", min=0.0,
                                                   help="Stop after this many minutes.")] = None,
     target: Annotated[float | None, typer.Option(
-        "--target", help="Stop at this fitness (m): when 3 replays of the parent average it.")]
+        "--target", help="Stop at this fitness (m): the parent's (with --compare mean: the "
+        "mean of at least 3 replays of it).")]
     = None,
     seed: SeedOption = 0,
     workers: Annotated[int, typer.Option("--workers", min=1,
@@ -250,6 +251,13 @@ def evolve(
     resolution: Annotated[float, typer.Option(
         "--resolution", min=0.0, help="Compare heights to this, m (0: to the last bit).")]
     = 0.0,
+    mutation_size: Annotated[float, typer.Option(
+        "--mutation-size", help="A mutated wave gene changes by up to +- this.")]
+    = EvolveConfig.mutation_size,
+    w3_mutation_size: Annotated[float, typer.Option(
+        "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop) changes by up to "
+        "+- this.")]
+    = EvolveConfig.w3_mutation_size,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -267,16 +275,20 @@ def evolve(
     if not stop.is_set():
         raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
     request = EvolveRequest(trace=trace, weights_dir=weights_dir, out=out, seed=seed,
-                            workers=workers, evolve=_evolve_config(children, compare, resolution),
+                            workers=workers,
+                            evolve=_evolve_config(children=children, compare=compare,
+                                                  resolution=resolution,
+                                                  mutation_size=mutation_size,
+                                                  w3_mutation_size=w3_mutation_size),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)
     _report(dict(summary, out=str(out)), as_json, quiet)
 
 
-def _evolve_config(children: int, compare: str, resolution: float) -> EvolveConfig:
+def _evolve_config(**settings: Any) -> EvolveConfig:
     try:
-        return EvolveConfig(children=children, compare=compare, resolution=resolution)
+        return EvolveConfig(**settings)
     except ValueError as err:
         raise CliError(f"anc evolve: {err}") from None
 

@@ -75,12 +75,20 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
                           inputs=inputs, meta=meta, summary=summary)
 
 
+def _with_w3_size(evolve: dict) -> dict:
+    """Runs made before W3 had its own mutation size mutated every gene by ``mutation_size``:
+    so they rebuild their accepted chromosomes exactly."""
+    if "w3_mutation_size" in evolve or "mutation_size" not in evolve:
+        return evolve
+    return dict(evolve, w3_mutation_size=evolve["mutation_size"])
+
+
 def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
     """Read an evolution artefact; ArtefactError on any inconsistency."""
     artefact = read_artefact(path, EVOLUTION.kind)
     where = artefact.path
     try:
-        evolve = from_dict(EvolveConfig, artefact.config["evolve"])
+        evolve = from_dict(EvolveConfig, _with_w3_size(artefact.config["evolve"]))
         controller = from_dict(ControllerConfig, artefact.config["controller"])
         world = from_dict(WorldConfig, artefact.config["world"])
         meta = artefact.meta

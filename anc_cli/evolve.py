@@ -39,6 +39,7 @@ import numpy as np
 
 from anc_cli.config import ControllerConfig
 from anc_cli.controller import Brain, NeuralController
+from anc_cli.genome import GeneLayout
 from anc_cli.replay import replay
 from anc_cli.traces import Trace
 
@@ -58,7 +59,8 @@ class EvolveConfig:
     """The climber's constants (SPEC §6)."""
 
     mutation_rate: float = 0.10  # chance that a gene changes
-    mutation_size: float = 0.10  # a change is uniform in +- this
+    mutation_size: float = 0.10  # a wave gene's change is uniform in +- this
+    w3_mutation_size: float = 0.50  # a W3 gene's change is uniform in +- this (see widths)
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
@@ -77,6 +79,21 @@ class EvolveConfig:
             raise ValueError(f"compare must be one of {COMPARES}, got {self.compare!r}")
         if self.resolution < 0.0:
             raise ValueError(f"resolution must be >= 0, got {self.resolution}")
+        if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:
+            raise ValueError("mutation sizes must be positive, got "
+                             f"{self.mutation_size} and {self.w3_mutation_size}")
+
+    def widths(self, layout: GeneLayout) -> np.ndarray:
+        """Each gene's mutation half-width, shape (layout.size,).
+
+        The two blocks live on different scales. The wave genes are a pretrained fine map and
+        take SPEC §6's small steps. W3 weighs the ball's position into the 3-flop against its
+        neuron noise: a row commands reliably only once its margin is about 1, twice the
+        initial spread, and a hold is a plateau on which a row's margin drifts blindly until
+        its command flips; steps of +-0.1 take thousands of mutants to cross it."""
+        sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size}
+        return np.concatenate([np.full(block.size, sizes[block.name])
+                               for block in layout.blocks])
 
     @property
     def replays_parent(self) -> bool:
@@ -94,11 +111,12 @@ def noise_index(index: int, cfg: EvolveConfig) -> int:
     return index - (index - 1) % cfg.children
 
 
-def mutation(size: int, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
-    """The change evaluation ``index`` makes to its parent, shape (size,)."""
+def mutation(widths: np.ndarray, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
+    """The change evaluation ``index`` makes to its parent, shape of ``widths`` (each gene's
+    half-width, :meth:`EvolveConfig.widths`)."""
     rng = stream(seed, "mutation", index)
-    changed = rng.random(size) < cfg.mutation_rate
-    return np.where(changed, rng.uniform(-cfg.mutation_size, cfg.mutation_size, size), 0.0)
+    changed = rng.random(widths.size) < cfg.mutation_rate
+    return np.where(changed, rng.uniform(-widths, widths), 0.0)
 
 
 # ------------------------------------------------------------------ fitness
@@ -190,15 +208,19 @@ class Candidate:
 class HillClimber:
     """(1 + lambda) mutation-selection with ask/tell over a :class:`ClimbState`."""
 
-    def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int) -> None:
-        self.cfg, self.state, self.seed = cfg, state, seed
+    def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int,
+                 widths: np.ndarray) -> None:
+        if widths.shape != state.parent.shape:
+            raise ValueError(f"mutation widths of shape {widths.shape} for a chromosome of "
+                             f"shape {state.parent.shape}")
+        self.cfg, self.state, self.seed, self.widths = cfg, state, seed, widths
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
         """Generation ``ahead`` after the current one, from the current parent: its mutants,
         then ("mean") the parent itself with the same noise."""
         cfg, parent = self.cfg, self.state.parent
         first = self.state.evaluations + 1 + ahead * cfg.children
-        batch = [Candidate(i, parent + mutation(parent.size, cfg, self.seed, i),
+        batch = [Candidate(i, parent + mutation(self.widths, cfg, self.seed, i),
                            noise_index(i, cfg)) for i in range(first, first + cfg.children)]
         if cfg.replays_parent:
             batch.append(Candidate(first, parent, first, parent=True))
@@ -233,12 +255,12 @@ class HillClimber:
 
 
 def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveConfig,
-                  seed: int) -> np.ndarray:
+                  seed: int, widths: np.ndarray) -> np.ndarray:
     """The chromosome after the accepted mutations ``accepted_indices`` (in order), rebuilt
     exactly from the seed: the history needs no stored genes."""
     genes = initial.copy()
     for index in accepted_indices:
-        genes = genes + mutation(initial.size, cfg, seed, index)
+        genes = genes + mutation(widths, cfg, seed, index)
     return genes
 
 

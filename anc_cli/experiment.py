@@ -101,7 +101,8 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
                         summary=summary)
 
     with Evaluator(problem, request.workers) as evaluator:
-        run(HillClimber(request.evolve, state, request.seed), evaluator, request.stop,
+        climber = HillClimber(request.evolve, state, request.seed, request.evolve.widths(layout))
+        run(climber, evaluator, request.stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
     return dict(summary)
@@ -210,5 +211,5 @@ def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, 
         raise ArtefactError(record.path, f"has accepted chromosomes 0 .. "
                                          f"{len(state.history_evaluation) - 1}, not {accepted}")
     genes = chromosome_at(record.initial, state.history_evaluation[1:accepted + 1],
-                          record.evolve, record.seed)
+                          record.evolve, record.seed, record.evolve.widths(record.layout))
     return genes, state.history_evaluation[accepted], state.history_fitness[accepted]

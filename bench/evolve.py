@@ -26,7 +26,7 @@ from anc_cli.evolve import (
     evaluate,
     run,
 )
-from anc_cli.experiment import initial_of, load_problem
+from anc_cli.experiment import initial_of, layout_of, load_problem
 from anc_cli.world.world import World
 
 ROOT = Path(__file__).parent.parent
@@ -41,10 +41,11 @@ def problem() -> Problem:
 def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
     genes = initial_of(p)
     state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
+    widths = cfg.widths(layout_of(p))
     with Evaluator(p, workers) as evaluator:
-        evaluator.map(HillClimber(cfg, state, 0).ask())  # warm the pool up
+        evaluator.map(HillClimber(cfg, state, 0, widths).ask())  # warm the pool up
         start = time.perf_counter()
-        run(HillClimber(cfg, state, 0), evaluator, StopRule(evaluations=EVALUATIONS))
+        run(HillClimber(cfg, state, 0, widths), evaluator, StopRule(evaluations=EVALUATIONS))
         return EVALUATIONS / (time.perf_counter() - start)
 
 

@@ -29,7 +29,9 @@ from anc_cli.evolve import (
     chromosome_at,
     mutation,
     noise_index,
+    stream,
 )
+from anc_cli.genome import GeneLayout
 from anc_cli.traces import read_trace, write_trace
 
 ROOT = Path(__file__).parent.parent
@@ -54,11 +56,31 @@ def same_run(a: Path, b: Path) -> bool:
 # ------------------------------------------------------------------ the algorithm
 def test_a_mutation_is_sparse_small_and_fixed_by_its_index():
     cfg = EvolveConfig()
-    changes = np.array([mutation(192, cfg, seed=3, index=i) for i in range(1, 201)])
+    widths = cfg.widths(GeneLayout.for_robot())
+    changes = np.array([mutation(widths, cfg, seed=3, index=i) for i in range(1, 401)])
     assert np.mean(changes != 0) == pytest.approx(0.10, abs=0.01)
-    assert np.abs(changes).max() <= 0.10
-    assert np.array_equal(mutation(192, cfg, 3, 7), mutation(192, cfg, 3, 7))
-    assert not np.array_equal(mutation(192, cfg, 3, 7), mutation(192, cfg, 4, 7))
+    w3, wave = np.abs(changes[:, :48]), np.abs(changes[:, 48:])
+    assert wave.max() <= cfg.mutation_size < w3.max() <= cfg.w3_mutation_size
+    assert w3[w3 > 0].mean() == pytest.approx(cfg.w3_mutation_size / 2, rel=0.1)
+    assert np.array_equal(mutation(widths, cfg, 3, 7), mutation(widths, cfg, 3, 7))
+    assert not np.array_equal(mutation(widths, cfg, 3, 7), mutation(widths, cfg, 4, 7))
+    with pytest.raises(ValueError, match="mutation sizes"):
+        EvolveConfig(w3_mutation_size=0.0)
+
+
+def test_one_mutation_size_for_all_genes_draws_what_a_scalar_size_draws():
+    """Per-gene widths change nothing when they are all equal: runs made before them replay."""
+    cfg = EvolveConfig(w3_mutation_size=0.1)
+    widths = cfg.widths(GeneLayout.for_robot())
+    assert np.all(widths == 0.1)
+    rng = stream(3, "mutation", 7)
+    changed = rng.random(192) < cfg.mutation_rate
+    scalar = np.where(changed, rng.uniform(-0.1, 0.1, 192), 0.0)
+    assert np.array_equal(mutation(widths, cfg, 3, 7), scalar)
+
+
+def make_climber(cfg: EvolveConfig, state: ClimbState, seed: int = 0) -> HillClimber:
+    return HillClimber(cfg, state, seed, np.full(state.parent.size, cfg.mutation_size))
 
 
 def result(index: int, rise: float) -> Evaluation:
@@ -69,7 +91,7 @@ def result(index: int, rise: float) -> Evaluation:
 def test_tell_keeps_a_mutant_at_least_as_good_and_the_first_best_of_a_generation(selection):
     cfg = EvolveConfig(children=3, selection=selection, compare="stored")
     state = ClimbState.start(np.zeros(4), result(0, 0.2), cfg)
-    climber = HillClimber(cfg, state, seed=0)
+    climber = make_climber(cfg, state)
     batch = climber.ask()
     assert [c.index for c in batch] == [1, 2, 3]
     assert not climber.tell(batch, [result(c.index, 0.1) for c in batch])
@@ -87,7 +109,7 @@ def test_selection_on_the_rise_prefers_a_held_ball_to_a_dropped_one():
     for selection, kept in (("rise", False), ("fitness", True)):
         cfg = EvolveConfig(selection=selection, compare="stored")
         state = ClimbState.start(np.zeros(4), result(0, -0.02), cfg)
-        climber = HillClimber(cfg, state, seed=0)
+        climber = make_climber(cfg, state)
         batch = climber.ask()
         assert climber.tell(batch, [result(1, -0.8)]) is kept
     with pytest.raises(ValueError, match="selection"):
@@ -99,7 +121,7 @@ def test_the_parent_is_replayed_and_mutants_must_reach_its_mean():
     they compete with the mean of all its replays."""
     cfg = EvolveConfig(children=2, compare="mean")
     state = ClimbState.start(np.zeros(4), result(0, 0.70), cfg)  # a lucky first score
-    climber = HillClimber(cfg, state, seed=0)
+    climber = make_climber(cfg, state)
     batch = climber.ask()
     assert [(c.index, c.noise, c.parent) for c in batch] == [(1, 1, False), (2, 1, False),
                                                              (1, 1, True)]
@@ -121,7 +143,7 @@ def test_heights_are_compared_to_the_resolution():
     """A held ball a few micrometres lower (another noise draw) is as good as its parent."""
     cfg = EvolveConfig(resolution=0.01, compare="stored")
     state = ClimbState.start(np.zeros(4), result(0, 0.000031), cfg)
-    climber = HillClimber(cfg, state, seed=0)
+    climber = make_climber(cfg, state)
     assert climber.tell(climber.ask(), [result(1, -0.000012)])  # same centimetre: neutral
     assert not climber.tell(climber.ask(), [result(2, -0.012)])  # a centimetre lower
     assert climber.tell(climber.ask(), [result(3, 0.013)]) and state.parent_score == 0.01
@@ -135,14 +157,14 @@ def test_the_history_rebuilds_every_accepted_chromosome_exactly():
     cfg = EvolveConfig(compare="mean")
     initial = np.random.default_rng(0).normal(size=192)
     state = ClimbState.start(initial, result(0, 0.0), cfg)
-    climber = HillClimber(cfg, state, seed=9)
+    climber = make_climber(cfg, state, seed=9)
     rng = np.random.default_rng(1)
     for _ in range(30):
         batch: list[Candidate] = climber.ask()
         rise = -(0.0 if rng.uniform() < 0.4 else 1.0)  # ties with the replayed parent: kept
         climber.tell(batch, [result(batch[0].index, rise), result(batch[0].index, 0.0)])
     assert state.accepted > 3
-    rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, seed=9)
+    rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, 9, np.full(192, 0.1))
     assert np.array_equal(rebuilt, state.parent)
 
 
@@ -320,3 +342,37 @@ def test_resume_with_another_seed_is_refused_and_keeps_the_file(runner, short_tr
                                                          "--seed", "9", "--resume")))
     assert "--seed 0" in line
     assert out.read_bytes() == before
+
+
+def test_a_run_made_before_w3_had_its_own_mutation_size_rebuilds_its_history(
+        runner, short_trace, tmp_path):
+    """Such runs mutated W3 by ``mutation_size`` too; read back, they still do."""
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "6", "--workers",
+                                          "1", "--w3-mutation-size", "0.1")).exit_code == 0
+    artefact = read_artefact(out)
+    old = {k: v for k, v in artefact.config["evolve"].items() if k != "w3_mutation_size"}
+    write_artefact(out, "evolution", artefact.datasets, config=dict(artefact.config, evolve=old),
+                   seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
+                   summary=artefact.summary)
+    record = read_evolution(out)
+    assert record.evolve.w3_mutation_size == record.evolve.mutation_size == 0.1
+    last = len(record.state.history_evaluation) - 1
+    assert last >= 1
+    rebuilt = chromosome_at(record.initial, record.state.history_evaluation[1:], record.evolve,
+                            record.seed, record.evolve.widths(record.layout))
+    assert np.array_equal(rebuilt, record.state.parent)
+
+
+def test_mutation_sizes_are_options_and_must_be_positive(runner, short_trace, tmp_path):
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "2", "--workers",
+                                          "1", "--mutation-size", "0.05",
+                                          "--w3-mutation-size", "0.3")).exit_code == 0
+    evolve = read_evolution(out).evolve
+    assert (evolve.mutation_size, evolve.w3_mutation_size) == (0.05, 0.3)
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
+                                                         "--evaluations", "2",
+                                                         "--w3-mutation-size", "0")))
+    assert "mutation sizes must be positive" in line
+    assert not (tmp_path / "x.h5").exists()

@@ -11,21 +11,25 @@ from pathlib import Path
 
 import pytest
 
-from anc_cli.evolve import StopRule, evaluate
+from anc_cli.evolve import EvolveConfig, StopRule, evaluate
 from anc_cli.experiment import EvolveRequest, evolve_experiment, evolved_replay
 from anc_cli.replaying import replay_evolved
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
-LOW_BUDGET = StopRule(target=0.7, evaluations=3000)
-FRESH_NOISE = range(9000, 9006)
+LOW_BUDGET = StopRule(evaluations=800)  # make all's BUDGET_low
+HIGH_BUDGET = StopRule(evaluations=1500)  # make all's BUDGET_high, with HIGH_CLIMBER
+HIGH_CLIMBER = EvolveConfig(resolution=0.01)
+LOW_CLIMBER = EvolveConfig()
+FRESH_NOISE = range(9000, 9012)
 
 pytestmark = pytest.mark.long
 
 
-def evolve(trace: str, seed: int, out: Path, stop: StopRule) -> dict:
+def evolve(trace: str, seed: int, out: Path, stop: StopRule,
+           climber: EvolveConfig = LOW_CLIMBER) -> dict:
     request = EvolveRequest(trace=ROOT / "traces" / trace, weights_dir=GOLDEN, out=out,
-                            seed=seed, workers=2, stop=stop)
+                            seed=seed, workers=2, stop=stop, evolve=climber)
     return evolve_experiment(request)
 
 
@@ -34,9 +38,6 @@ def wins_on_fresh_noise(artefact: Path, accepted: int | None = None) -> int:
     return sum(evaluate(chosen.problem, chosen.genes, i).outcome == "won" for i in FRESH_NOISE)
 
 
-@pytest.mark.xfail(reason="issue 5 open: seeds 0 and 2 win (evaluations 2,546 and 120), seed 1 "
-                          "had not won after 1,058 mutants; the wins come from lucky draws",
-                   strict=False)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_path):
     out = tmp_path / f"low-{seed}.h5"
@@ -46,13 +47,15 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_
     assert not summary["initial_won"] and summary["won"]
     replayed = replay_evolved(out).summary
     assert replayed["won"] and replayed["fitness"] == summary["best_fitness"]
-    assert wins_on_fresh_noise(out) > wins_on_fresh_noise(out, accepted=0)
+    fresh, initial = wins_on_fresh_noise(out), wins_on_fresh_noise(out, accepted=0)
+    print(f"seed {seed}: wins {fresh} of {len(FRESH_NOISE)} fresh noise draws (initial: {initial})")
+    assert fresh >= len(FRESH_NOISE) // 3 > initial  # learnt, not one lucky draw
 
 
 def test_experiment_1_the_high_trace_robot_waves_less(tmp_path):
     low, high = tmp_path / "low.h5", tmp_path / "high.h5"
     evolve("low.h5", 0, low, LOW_BUDGET)
-    evolve("high.h5", 0, high, StopRule(evaluations=1500))
+    evolve("high.h5", 0, high, HIGH_BUDGET, HIGH_CLIMBER)
     low_robot, high_robot = replay_evolved(low).summary, replay_evolved(high).summary
     print({"low": low_robot, "high": high_robot})
     assert high_robot["rise_m"] > 0.3
