@@ -15,6 +15,7 @@ EVOLVED := $(ART)/evolved-low.h5 $(ART)/evolved-high.h5
 EVOLVED_REPLAYS := $(ART)/replay-low.h5 $(ART)/replay-high.h5
 NOBALL_REPLAYS := $(ART)/replay-low-noball.h5 $(ART)/replay-high-noball.h5
 WORKERS ?= 2
+DRAWS ?= 12  # fresh noise draws each evolved robot is also played on (learnt, or lucky?)
 # the experiments' budgets, in mutants. The low run goes on past its first win, which is often
 # a lucky draw, and its winners become reliable ones. On the high trace the human wins every
 # game the robot does not spoil, so the runs compare winners: heights to 1 cm (see README,
@@ -47,7 +48,7 @@ $(EVOLVED): $(ART)/evolved-%.h5: traces/%.h5 $(NETS)
 	mv $@.run $@
 
 $(EVOLVED_REPLAYS): $(ART)/replay-%.h5: $(ART)/evolved-%.h5
-	$(ANC) replay $< --out $@ --gif $(ART)/replay-$*.gif
+	$(ANC) replay $< --draws $(DRAWS) --out $@ --gif $(ART)/replay-$*.gif
 
 # the evolved robots with no ball in reach: the default mode on its own
 $(NOBALL_REPLAYS): $(ART)/replay-%-noball.h5: $(ART)/evolved-%.h5

@@ -293,7 +293,7 @@ def _evolve_config(**settings: Any) -> EvolveConfig:
         raise CliError(f"anc evolve: {err}") from None
 
 
-@app.command(epilog="Examples: anc replay artefacts/evolved-low.h5 --out "
+@app.command(epilog="Examples: anc replay artefacts/evolved-low.h5 --draws 12 --out "
              "artefacts/replay-low.h5 ; anc replay --trace traces/low.h5 --baseline wave --json")
 def replay(
     artefact: Annotated[Path | None, typer.Argument(help="An evolution artefact to replay.")]
@@ -322,6 +322,9 @@ def replay(
     = None,
     gif_fps: Annotated[int, typer.Option("--gif-fps", min=1, max=60,
                                          help="Frames per second of the GIF.")] = 20,
+    draws: Annotated[int, typer.Option(
+        "--draws", min=0, help="Also play the evolved robot on this many fresh noise draws "
+        "(summary: fresh_wins, fresh_mean_rise_m): learnt, or one lucky draw?")] = 0,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
@@ -329,6 +332,8 @@ def replay(
 
     --view plays it in the terminal, --gif writes an animation (no display needed).
     """
+    if draws and (artefact is None or no_ball):
+        raise CliError("--draws needs an evolution artefact and the ball")
     if artefact is not None and baseline is not None:
         raise CliError("give an evolution artefact or --baseline, not both")
     if view and not sys.stderr.isatty():
@@ -341,11 +346,14 @@ def replay(
             raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
         played = replay_baseline(trace_path, name, with_ball=not no_ball)
     else:
-        played = replay_evolved(artefact, trace_path, weights_dir, accepted,
-                                with_ball=not no_ball)
+        with stage_progress(quiet or not draws) as progress:
+            played = replay_evolved(artefact, trace_path, weights_dir, accepted,
+                                    with_ball=not no_ball, draws=draws,
+                                    on_draw=lambda k: progress("fresh noise", k, draws))
     if out is not None:
         write_trajectory(out, played.recorder, played.result, played.trace, played.name,
-                         seed=played.seed, inputs=played.inputs, extra_config=played.config)
+                         seed=played.seed, inputs=played.inputs, extra_config=played.config,
+                         extra_summary=played.extra_summary)
     arrays, world_cfg = played.recorder.arrays(), played.trace.world
     if gif is not None:
         every = max(1, round(1.0 / (gif_fps * world_cfg.control_dt)))

@@ -43,7 +43,7 @@ from anc_cli.genome import GeneLayout
 from anc_cli.replay import replay
 from anc_cli.traces import Trace
 
-STREAMS = {"initial": 1, "mutation": 2, "noise": 3}
+STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4}
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
 
@@ -160,7 +160,20 @@ def make_controller(problem: Problem, genes: np.ndarray, index: int) -> NeuralCo
 
 def evaluate(problem: Problem, genes: np.ndarray, index: int) -> Evaluation:
     """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise."""
-    result = replay(problem.trace, make_controller(problem, genes, index))
+    return _played(problem, make_controller(problem, genes, index), index)
+
+
+def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation:
+    """Replay with fresh noise ``draw`` (0, 1, ...), from a stream no evaluation of the run
+    uses: how a chromosome does when its luck is not the one it was selected with. The
+    result's index is ``-1 - draw``."""
+    controller = NeuralController(problem.brain, genes, problem.trace.world, problem.controller,
+                                  stream(problem.seed, "fresh", draw))
+    return _played(problem, controller, -1 - draw)
+
+
+def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
+    result = replay(problem.trace, controller)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise)
 

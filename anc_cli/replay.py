@@ -106,10 +106,12 @@ class NoRelease(TracePlayer):
 
 def write_trajectory(path: os.PathLike | str, recorder: TrajectoryRecorder,
                      result: EpisodeResult, trace: Trace, controller_name: str, seed: int,
-                     inputs: list[InputRef], extra_config: dict | None = None) -> Path:
-    """Write a ``trajectory`` artefact of a replay."""
+                     inputs: list[InputRef], extra_config: dict | None = None,
+                     extra_summary: dict | None = None) -> Path:
+    """Write a ``trajectory`` artefact of a replay (its summary: the episode's, and
+    ``extra_summary``)."""
     config = {"world": trace.world.to_dict(), "controller": controller_name,
               **(extra_config or {})}
     return write_artefact(path, TRAJECTORY.kind, recorder.arrays(), config=config, seed=seed,
                           inputs=inputs, meta={"controller": controller_name},
-                          summary=result.summary())
+                          summary=dict(result.summary(), **(extra_summary or {})))

@@ -3,15 +3,18 @@ everything recorded, and say how it went."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from anc_cli.analysis import behaviour_figures
 from anc_cli.artefacts import InputRef, input_ref
 from anc_cli.baselines import make_baseline
 from anc_cli.episode import EpisodeResult
-from anc_cli.evolve import make_controller
+from anc_cli.evolve import Problem, evaluate_fresh, make_controller
 from anc_cli.experiment import evolved_replay
 from anc_cli.replay import TrajectoryRecorder, replay
 from anc_cli.traces import Trace, read_trace
@@ -29,6 +32,19 @@ class Played:
     seed: int
     inputs: list[InputRef]
     config: dict[str, Any] | None = None
+    extra_summary: dict[str, Any] | None = None  # what the artefact stores beyond the episode
+
+
+def fresh_figures(problem: Problem, genes: np.ndarray, draws: int,
+                  on_draw: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """How a chromosome does on ``draws`` fresh noise draws: wins and mean rise (m)."""
+    results = []
+    for draw in range(draws):
+        results.append(evaluate_fresh(problem, genes, draw))
+        if on_draw is not None:
+            on_draw(draw + 1)
+    return {"fresh_draws": draws, "fresh_wins": sum(r.outcome == "won" for r in results),
+            "fresh_mean_rise_m": float(np.mean([r.rise for r in results]))}
 
 
 def replay_baseline(trace_path: Path, name: str, with_ball: bool = True) -> Played:
@@ -45,9 +61,14 @@ def replay_baseline(trace_path: Path, name: str, with_ball: bool = True) -> Play
 
 def replay_evolved(artefact: Path, trace_path: Path | None = None,
                    weights_dir: Path | None = None, accepted: int | None = None,
-                   with_ball: bool = True) -> Played:
+                   with_ball: bool = True, draws: int = 0,
+                   on_draw: Callable[[int], None] | None = None) -> Played:
     """Replay the best (or the ``accepted``-th accepted) chromosome of an evolution run with
-    the noise of the evaluation that measured it: its fitness is the stored one, exactly."""
+    the noise of the evaluation that measured it: its fitness is the stored one, exactly.
+
+    ``draws`` > 0 also plays it (with the ball) on that many fresh noise draws; the summary
+    gets ``fresh_draws``, ``fresh_wins`` and ``fresh_mean_rise_m``, and ``on_draw(k)`` is
+    called after each."""
     chosen = evolved_replay(artefact, trace_path, weights_dir, accepted)
     controller = make_controller(chosen.problem, chosen.genes, chosen.noise)
     recorder = TrajectoryRecorder(controller)
@@ -56,7 +77,9 @@ def replay_evolved(artefact: Path, trace_path: Path | None = None,
                    trace=str(chosen.trace_path), evaluation=chosen.index,
                    stored_fitness=chosen.stored_fitness if with_ball else None,
                    **behaviour_figures(recorder.arrays(), result.release_tick))
+    fresh = fresh_figures(chosen.problem, chosen.genes, draws, on_draw) if draws else {}
+    summary.update(fresh)
     config = {"evaluation": chosen.index, "accepted": accepted, "ball": with_ball,
               "controller_config": chosen.problem.controller.to_dict()}
     return Played(summary, result, recorder, chosen.problem.trace, "anc", chosen.problem.seed,
-                  chosen.inputs, config)
+                  chosen.inputs, config, fresh)

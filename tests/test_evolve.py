@@ -27,10 +27,13 @@ from anc_cli.evolve import (
     HillClimber,
     StopRule,
     chromosome_at,
+    evaluate,
+    evaluate_fresh,
     mutation,
     noise_index,
     stream,
 )
+from anc_cli.experiment import evolved_replay
 from anc_cli.genome import GeneLayout
 from anc_cli.traces import read_trace, write_trace
 
@@ -250,6 +253,26 @@ def test_replay_measures_exactly_the_stored_fitness(runner, short_trace, tmp_pat
         expected = (record.state.parent_fitness if accepted is None
                     else record.state.history_fitness[accepted])
         assert replayed["fitness"] == expected == replayed["stored_fitness"]
+
+
+def test_fresh_noise_draws_are_their_own_and_reproducible(runner, short_trace, tmp_path):
+    """--draws plays the best on noise no evaluation of the run used, the same every time."""
+    out, trajectory = tmp_path / "e.h5", tmp_path / "t.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "3",
+                                          "--workers", "1")).exit_code == 0
+    args = ["replay", str(out), "--draws", "3", "--json", "--quiet"]
+    first = json.loads(runner.invoke(app, [*args, "--out", str(trajectory)]).stdout)
+    assert first["fresh_draws"] == 3 and 0 <= first["fresh_wins"] <= 3
+    assert json.loads(runner.invoke(app, args).stdout) == first
+    assert read_artefact(trajectory).summary["fresh_mean_rise_m"] == first["fresh_mean_rise_m"]
+    chosen = evolved_replay(out)
+    fresh = [evaluate_fresh(chosen.problem, chosen.genes, d) for d in range(3)]
+    assert np.mean([r.rise for r in fresh]) == first["fresh_mean_rise_m"]
+    own = {evaluate(chosen.problem, chosen.genes, i).rise for i in range(4)}
+    assert not own & {r.rise for r in fresh}  # other noise than evaluations 0 .. 3
+    for bad in (["--baseline", "wave", "--trace", str(short_trace)], [str(out), "--no-ball"]):
+        line = one_error_line(runner.invoke(app, ["replay", *bad, "--draws", "2"]))
+        assert "--draws needs an evolution artefact" in line
 
 
 def test_a_replay_is_recorded_with_the_controller_state(runner, short_trace, tmp_path):

@@ -34,7 +34,7 @@ def pipeline(short_trace, tmp_path_factory) -> Path:
         ["evolve", "--trace", str(trace), "--weights-dir", str(folder), "--evaluations", "4",
          "--workers", "1", "--out", str(folder / "evolved-low.h5"), "--quiet"],
         ["replay", str(folder / "evolved-low.h5"), "--out", str(folder / "replay-low.h5"),
-         "--gif", str(folder / "replay-low.gif"), "--gif-fps", "5", "--quiet"],
+         "--gif", str(folder / "replay-low.gif"), "--gif-fps", "5", "--draws", "2", "--quiet"],
         ["replay", str(folder / "evolved-low.h5"), "--no-ball", "--out",
          str(folder / "replay-low-noball.h5"), "--quiet"],
         *[["replay", "--baseline", b, "--trace", str(trace), "--out",
@@ -73,9 +73,12 @@ def test_report_names_the_experiment_and_the_findings(runner, pipeline, tmp_path
     (row,) = summary["experiments"]
     assert row["trace"] == "low" and row["evaluations"] == 4
     assert row["straight_outcome"] and row["wave_outcome"]
+    assert row["fresh_wins"] in ("0/2", "1/2", "2/2")
     assert 0.0 <= row["intrinsic_share"] <= 1.0 and 0.0 <= row["wave_activity"] <= 0.5
     claims = [f["claim"] for f in summary["findings"]]
     assert any("lifts the ball out" in c for c in claims)
+    lifts = next(f for f in summary["findings"] if "lifts the ball out" in f["claim"])
+    assert "of 2 fresh noise draws" in lifts["measured"]
     high = [f for f in summary["findings"] if "markedly less" in f["claim"]][0]
     assert high["holds"] is None  # no high-trace run in this folder: not measured, not guessed
     idle = [f for f in summary["findings"] if f["claim"].startswith("With no ball")][0]

@@ -50,6 +50,8 @@ def experiment_rows(found: Collection) -> list[dict[str, Any]]:
             row.update(outcome=f.get("outcome") or "time up", rise_m=f.get("rise_m"),
                        ticks=f.get("ticks"), wave_activity=f.get("wave_activity"),
                        wave_share=f.get("wave_share"), intrinsic_share=f.get("intrinsic_share"))
+            if f.get("fresh_draws"):
+                row["fresh_wins"] = f"{f['fresh_wins']}/{f['fresh_draws']}"
         for base in found.replays.get(trace, []):
             if base.controller != "anc":
                 row[f"{base.controller}_outcome"] = base.artefact.summary.get("outcome") or \
@@ -79,6 +81,8 @@ def _lifts_out(low, run_low) -> Finding:
     first = run_low.summary.get("first_win_evaluation") if run_low is not None else None
     text = (f"{f.get('outcome') or 'time up'} after {f['ticks']} ticks, rise {f['rise_m']:.2f} m;"
             f" initial robot won: {initial}; first win at evaluation {first}")
+    if f.get("fresh_draws"):
+        text += f"; wins {f['fresh_wins']} of {f['fresh_draws']} fresh noise draws"
     return Finding(claim, text, bool(f.get("won")) and initial is False)
 
 

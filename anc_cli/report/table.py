@@ -6,7 +6,8 @@ from typing import Any
 
 COLUMNS = {"experiment": "experiment", "evaluations": "evaluations", "accepted": "accepted",
            "best_fitness": "best fitness, m", "first_win_evaluation": "first win at",
-           "outcome": "evolved robot", "rise_m": "rise, m", "wave_activity": "wave |u-0.5|",
+           "outcome": "evolved robot", "fresh_wins": "wins, fresh noise", "rise_m": "rise, m",
+           "wave_activity": "wave |u-0.5|",
            "wave_share": "state-3 share", "intrinsic_share": "intrinsic share",
            "straight_outcome": "straight", "wave_outcome": "fixed wave"}
 
