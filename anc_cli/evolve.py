@@ -88,9 +88,10 @@ class EvolveConfig:
 
         The two blocks live on different scales. The wave genes are a pretrained fine map and
         take SPEC §6's small steps. W3 weighs the ball's position into the 3-flop against its
-        neuron noise: a row commands reliably only once its margin is about 1, twice the
-        initial spread, and a hold is a plateau on which a row's margin drifts blindly until
-        its command flips; steps of +-0.1 take thousands of mutants to cross it."""
+        neuron noise: a W3 whose every row favours *right* by 1 wins on every noise draw tried,
+        and the initial rows favour a command by up to 1 either way. A held ball is a plateau
+        on which the contact row drifts blindly until its command flips; steps of +-0.1 took
+        thousands of mutants to cross it (README, "Where the experiments stand")."""
         sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
                                for block in layout.blocks])
