@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import pty
 import select
+import signal
 import sys
 import termios
 import time
@@ -19,6 +20,7 @@ from anc_cli.cli import app
 from anc_cli.config import WorldConfig
 from anc_cli.keys import HeldKeys, decode
 from anc_cli.live import LiveGame, play_live
+from anc_cli.terminal import keys_from_terminal
 from anc_cli.world.world import World, default_ball_start
 
 ANC = Path(sys.executable).with_name("anc")
@@ -212,3 +214,23 @@ def test_ctrl_c_restores_the_terminal_and_writes_nothing(tmp_path):
     assert term.finish() == 130
     assert term.restored() and not out.exists()
     assert "interrupted" in term.screen.decode(errors="replace")
+
+
+def test_ctrl_c_marks_the_keyboard_and_the_next_poll_raises():
+    """In the game loop, not wherever the signal lands (a destructor would swallow it)."""
+    master, slave = pty.openpty()
+    try:
+        before = signal.getsignal(signal.SIGINT)
+        with keys_from_terminal(slave) as keyboard:
+            assert not termios.tcgetattr(slave)[3] & termios.ICANON
+            os.write(master, b"a")
+            assert keyboard.poll() == ["left"]
+            signal.raise_signal(signal.SIGINT)  # marks, raises nothing here
+            assert keyboard.interrupted
+            with pytest.raises(KeyboardInterrupt):
+                keyboard.poll()
+        assert signal.getsignal(signal.SIGINT) is before
+        assert termios.tcgetattr(slave)[3] & termios.ICANON
+    finally:
+        os.close(master)
+        os.close(slave)
