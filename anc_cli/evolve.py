@@ -153,10 +153,12 @@ class Evaluation:
         return math.floor(raw / cfg.resolution + 0.5) * cfg.resolution
 
 
-def make_controller(problem: Problem, genes: np.ndarray, index: int) -> NeuralController:
-    """The controller of evaluation ``index``: this chromosome, that evaluation's noise."""
+def make_controller(problem: Problem, genes: np.ndarray, index: int,
+                    noise: str = "noise") -> NeuralController:
+    """The controller of evaluation ``index``: this chromosome, that evaluation's noise (or,
+    with ``noise="fresh"``, fresh draw ``index``)."""
     return NeuralController(problem.brain, genes, problem.trace.world, problem.controller,
-                            stream(problem.seed, "noise", index))
+                            stream(problem.seed, noise, index))
 
 
 def evaluate(problem: Problem, genes: np.ndarray, index: int) -> Evaluation:
@@ -168,9 +170,7 @@ def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation
     """Replay with fresh noise ``draw`` (0, 1, ...), from a stream no evaluation of the run
     uses: how a chromosome does when its luck is not the one it was selected with. The
     result's index is ``-1 - draw``."""
-    controller = NeuralController(problem.brain, genes, problem.trace.world, problem.controller,
-                                  stream(problem.seed, "fresh", draw))
-    return _played(problem, controller, -1 - draw)
+    return _played(problem, make_controller(problem, genes, draw, "fresh"), -1 - draw)
 
 
 def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
