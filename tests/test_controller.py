@@ -9,6 +9,8 @@ import pytest
 
 from anc_cli.config import ControllerConfig, WorldConfig
 from anc_cli.controller import DEFAULT, INTRINSIC, MODULES, WAVE, NeuralController, load_brain
+from anc_cli.evolve import evaluate_fresh
+from anc_cli.experiment import initial_of, layout_of, load_problem
 from anc_cli.genome import GeneLayout, initial_chromosome
 from anc_cli.world.world import World, default_ball_start
 
@@ -85,3 +87,20 @@ def test_a_chromosome_of_the_wrong_length_is_refused(brain):
     with pytest.raises(ValueError, match="192 genes"):
         NeuralController(brain, np.zeros(100), CFG, ControllerConfig(),
                          np.random.default_rng(0))
+
+
+@pytest.mark.parametrize(("command", "outcome"), [("right", "won"), ("stop", None),
+                                                  ("left", "lost")])
+def test_a_hand_made_w3_decides_the_low_trace_game(command, outcome):
+    """The game can be learnt reliably: a W3 whose every row favours *right* (by 1) lifts the
+    ball out on every noise draw, *stop* holds it, *left* drops it. The pretrained wave genes
+    stay; evolution has such a W3 to find."""
+    problem, _ = load_problem(GOLDEN.parent.parent / "traces" / "low.h5", GOLDEN,
+                              ControllerConfig(), seed=0)
+    layout = layout_of(problem)
+    blocks = layout.unravel(initial_of(problem))
+    favoured = ["left", "stop", "right"].index(command)
+    blocks["w3"] = np.where(np.arange(3) == favoured, 0.5, -0.5) * np.ones((16, 1))
+    genes = layout.ravel(blocks)
+    outcomes = {evaluate_fresh(problem, genes, draw).outcome for draw in range(3)}
+    assert outcomes == {outcome}
