@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from anc_cli.controller import INTRINSIC, MODULES, STIMULUS, WAVE
+from anc_cli.episode import wave_activity
 
 
 def behaviour_figures(arrays: dict[str, np.ndarray], release_tick: int | None) -> dict:
@@ -21,7 +22,7 @@ def behaviour_figures(arrays: dict[str, np.ndarray], release_tick: int | None) -
     """
     start = release_tick or 0
     outputs = arrays["robot/outputs"][start:]
-    figures = {"wave_activity": float(np.mean(np.abs(outputs - 0.5))) if len(outputs) else 0.0}
+    figures = {"wave_activity": wave_activity(outputs)}
     if "controller/behaviour" not in arrays:
         return figures
     behaviour = arrays["controller/behaviour"][start:]

@@ -258,6 +258,10 @@ def evolve(
         "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop) changes by up to "
         "+- this.")]
     = EvolveConfig.w3_mutation_size,
+    effort_cost: Annotated[float, typer.Option(
+        "--effort-cost", help="Score = rise - this x wave activity (mean |u - 0.5|), m: the "
+        "price of bending (0: the paper's fitness alone).")]
+    = EvolveConfig.effort_cost,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -279,7 +283,8 @@ def evolve(
                             evolve=_evolve_config(children=children, compare=compare,
                                                   resolution=resolution,
                                                   mutation_size=mutation_size,
-                                                  w3_mutation_size=w3_mutation_size),
+                                                  w3_mutation_size=w3_mutation_size,
+                                                  effort_cost=effort_cost),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)

@@ -33,6 +33,7 @@ class EpisodeResult:
     release_height: float
     final_height: float
     max_height: float
+    wave_activity: float = 0.0  # mean |u - 0.5| from the release on (see wave_activity)
 
     @property
     def won(self) -> bool:
@@ -50,7 +51,14 @@ class EpisodeResult:
     def summary(self) -> dict:
         return {"outcome": self.outcome, "won": self.won, "ticks": self.ticks,
                 "release_tick": self.release_tick, "rise_m": self.rise,
-                "max_height_m": self.max_height, "fitness": self.fitness}
+                "max_height_m": self.max_height, "fitness": self.fitness,
+                "wave_activity": self.wave_activity}
+
+
+def wave_activity(outputs: np.ndarray) -> float:
+    """How much the robot bends: mean |u - 0.5| over joints and ticks of ``outputs``
+    (T, n) muscle commands. 0 is straight; the pretrained bump inside the body gives 0.25."""
+    return float(np.mean(np.abs(np.asarray(outputs) - 0.5))) if len(outputs) else 0.0
 
 
 OnTick = Callable[[World, np.ndarray, HumanAction], None]
@@ -61,6 +69,7 @@ def run_episode(world: World, human: Human, controller: Controller, ticks: int,
     """Play ``ticks`` control ticks (fewer if the game ends and ``stop_at_outcome``)."""
     release_height = world.ball_start[1]
     max_height = release_height
+    released_outputs = []  # (T', n) the muscle commands from the release on
     for _ in range(ticks):
         action, release = human.act(world)
         if release:
@@ -70,6 +79,7 @@ def run_episode(world: World, human: Human, controller: Controller, ticks: int,
         height = world.ball.position.y
         if world.released:
             max_height = max(max_height, height)
+            released_outputs.append(np.array(outputs, dtype=float))
         if on_tick is not None:
             on_tick(world, outputs, action)
         if stop_at_outcome and world.outcome is not None:
@@ -77,4 +87,5 @@ def run_episode(world: World, human: Human, controller: Controller, ticks: int,
     final = world.ball.position.y if world.released else release_height
     return EpisodeResult(outcome=world.outcome, ticks=world.tick, release_tick=world.release_tick,
                          release_height=release_height, final_height=float(final),
-                         max_height=float(max_height))
+                         max_height=float(max_height),
+                         wave_activity=wave_activity(np.array(released_outputs)))

@@ -4,6 +4,8 @@ Datasets: ``best`` (192,) the parent (the fittest chromosome so far); ``initial`
 the run started; ``history/evaluation`` (A,) the evaluation index of each accepted chromosome
 (0 is the initial one) and ``history/fitness`` (A,) its fitness, m; ``history/score`` (A,) what
 selection compared (the rise, m, by default); ``history/outcome`` (A,) won, lost or empty;
+``history/wave_activity`` (A,) how much it bent, mean |u - 0.5| (NaN in runs made before it was
+kept);
 ``genome/names`` (192,) each gene's name. ``config`` holds the climber,
 controller and world configs and the gene layout; ``meta`` the counts, the best's evaluation
 index (which names its noise stream), the time spent and whether the run is done; ``inputs`` the
@@ -12,6 +14,7 @@ trace and the four weight artefacts with their sha256.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -63,6 +66,7 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
         "history/fitness": np.array(state.history_fitness, dtype=float),
         "history/outcome": np.array(state.history_outcome, dtype=str),
         "history/score": np.array(state.history_score, dtype=float),
+        "history/wave_activity": np.array(state.history_wave_activity, dtype=float),
         "genome/names": np.array(layout.names(), dtype=str),
     }
     config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
@@ -75,12 +79,21 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
                           inputs=inputs, meta=meta, summary=summary)
 
 
-def _with_w3_size(evolve: dict) -> dict:
-    """Runs made before W3 had its own mutation size mutated every gene by ``mutation_size``:
-    so they rebuild their accepted chromosomes exactly."""
-    if "w3_mutation_size" in evolve or "mutation_size" not in evolve:
-        return evolve
-    return dict(evolve, w3_mutation_size=evolve["mutation_size"])
+def _older_defaults(evolve: dict) -> dict:
+    """The climber config of a run made before a setting existed, as that run behaved: W3
+    mutated by ``mutation_size`` like every gene (so its accepted chromosomes rebuild
+    exactly), and bending cost nothing."""
+    older = {"effort_cost": 0.0}
+    if "mutation_size" in evolve:
+        older["w3_mutation_size"] = evolve["mutation_size"]
+    return {**older, **evolve}
+
+
+def _history_wave(artefact) -> list[float]:
+    """``history/wave_activity``, or NaN for each accepted chromosome of an older run."""
+    if "history/wave_activity" in artefact:
+        return [float(v) for v in artefact["history/wave_activity"]]
+    return [math.nan] * len(artefact["history/evaluation"])
 
 
 def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
@@ -88,7 +101,7 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
     artefact = read_artefact(path, EVOLUTION.kind)
     where = artefact.path
     try:
-        evolve = from_dict(EvolveConfig, _with_w3_size(artefact.config["evolve"]))
+        evolve = from_dict(EvolveConfig, _older_defaults(artefact.config["evolve"]))
         controller = from_dict(ControllerConfig, artefact.config["controller"])
         world = from_dict(WorldConfig, artefact.config["world"])
         meta = artefact.meta
@@ -104,6 +117,7 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
             history_fitness=[float(v) for v in artefact["history/fitness"]],
             history_outcome=[str(v) for v in artefact["history/outcome"]],
             history_score=[float(v) for v in artefact["history/score"]],
+            history_wave_activity=_history_wave(artefact),
         )
         elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
     except (KeyError, TypeError, ValueError) as err:
@@ -112,8 +126,10 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
     if state.parent.shape != (layout.size,):
         raise ArtefactError(where, f"best chromosome has {state.parent.size} genes, "
                                    f"the layout needs {layout.size}")
-    if len(state.history_fitness) != len(state.history_evaluation):
-        raise ArtefactError(where, "history/evaluation and history/fitness differ in length")
+    lengths = {len(v) for v in (state.history_evaluation, state.history_fitness,
+                                 state.history_wave_activity)}
+    if len(lengths) != 1:
+        raise ArtefactError(where, "the history/ datasets differ in length")
     return EvolutionRecord(path=where, state=state, initial=np.asarray(artefact["initial"]),
                            evolve=evolve, controller=controller, world=world, layout=layout,
                            seed=artefact.seed, inputs=artefact.inputs, elapsed_s=elapsed,

@@ -67,6 +67,7 @@ class EvolveConfig:
     compare: str = "stored"  # "stored": the score the parent got when it was accepted (the
     # paper's rule, blind to a lucky draw); "mean": each generation replays the parent too
     # (same noise as its mutants) and the mutants must reach the mean of all its replays
+    effort_cost: float = 0.0  # m of score per unit of wave activity (see Evaluation.score)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -79,6 +80,8 @@ class EvolveConfig:
             raise ValueError(f"compare must be one of {COMPARES}, got {self.compare!r}")
         if self.resolution < 0.0:
             raise ValueError(f"resolution must be >= 0, got {self.resolution}")
+        if self.effort_cost < 0.0:
+            raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:
             raise ValueError("mutation sizes must be positive, got "
                              f"{self.mutation_size} and {self.w3_mutation_size}")
@@ -140,17 +143,25 @@ class Evaluation:
     outcome: str | None
     ticks: int
     rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
+    wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
 
     def score(self, cfg: EvolveConfig) -> float:
-        """What selection compares: the rise (or the fitness), to ``cfg.resolution`` m.
+        """What selection compares: the rise (or the fitness) to ``cfg.resolution`` m, less
+        ``cfg.effort_cost`` times the wave activity.
 
         A held ball's height differs by micrometres from one mutant (and one noise draw) to
         the next; compared to the last bit, those differences would pass for progress, and a
-        parent that held the ball a hair higher by luck would block every neutral mutant."""
-        raw = self.rise if cfg.selection == "rise" else self.fitness
-        if cfg.resolution <= 0.0:
-            return raw
-        return math.floor(raw / cfg.resolution + 0.5) * cfg.resolution
+        parent that held the ball a hair higher by luck would block every neutral mutant.
+
+        The effort cost is the price of bending (like Gymnasium's ``ctrl_cost_weight``). With
+        none, a wave that neither helps nor hurts is neutral and drifts; with it, a robot bends
+        only as much as the rise repays (README, "Where the experiments stand"). It is not
+        rounded: among mutants that lift the ball to the same centimetre, bending a little
+        less is a little better."""
+        height = self.rise if cfg.selection == "rise" else self.fitness
+        if cfg.resolution > 0.0:
+            height = math.floor(height / cfg.resolution + 0.5) * cfg.resolution
+        return height - cfg.effort_cost * self.wave_activity
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int,
@@ -176,7 +187,7 @@ def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation
 def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
     result = replay(problem.trace, controller)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
-                      ticks=result.ticks, rise=result.rise)
+                      ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity)
 
 
 # ------------------------------------------------------------------ the climber
@@ -199,13 +210,15 @@ class ClimbState:
     history_fitness: list[float] = field(default_factory=list)
     history_outcome: list[str] = field(default_factory=list)
     history_score: list[float] = field(default_factory=list)
+    history_wave_activity: list[float] = field(default_factory=list)
 
     @classmethod
     def start(cls, initial: np.ndarray, first: Evaluation, cfg: EvolveConfig) -> ClimbState:
         score = first.score(cfg)
         return cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0,
                    parent_score=score, history_evaluation=[0], history_fitness=[first.fitness],
-                   history_outcome=[first.outcome or ""], history_score=[score])
+                   history_outcome=[first.outcome or ""], history_score=[score],
+                   history_wave_activity=[first.wave_activity])
 
 
 @dataclass(frozen=True)
@@ -265,6 +278,7 @@ class HillClimber:
         state.history_fitness.append(results[best].fitness)
         state.history_outcome.append(results[best].outcome or "")
         state.history_score.append(score)
+        state.history_wave_activity.append(results[best].wave_activity)
         return True
 
 

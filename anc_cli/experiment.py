@@ -117,6 +117,7 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "selection": request.evolve.selection,
         "compare": request.evolve.compare,
         "best_index": state.parent_index,
+        "best_wave_activity": state.history_wave_activity[-1],
         "won": state.history_outcome[-1] == "won",
         "initial_fitness": state.history_fitness[0],
         "initial_won": state.history_outcome[0] == "won",

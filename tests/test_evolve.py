@@ -35,6 +35,7 @@ from anc_cli.evolve import (
 )
 from anc_cli.experiment import evolved_replay
 from anc_cli.genome import GeneLayout
+from anc_cli.replaying import replay_evolved
 from anc_cli.traces import read_trace, write_trace
 
 ROOT = Path(__file__).parent.parent
@@ -86,8 +87,8 @@ def make_climber(cfg: EvolveConfig, state: ClimbState, seed: int = 0) -> HillCli
     return HillClimber(cfg, state, seed, np.full(state.parent.size, cfg.mutation_size))
 
 
-def result(index: int, rise: float) -> Evaluation:
-    return Evaluation(index, max(rise, 0.0), None, 5, rise)
+def result(index: int, rise: float, wave: float = 0.0) -> Evaluation:
+    return Evaluation(index, max(rise, 0.0), None, 5, rise, wave)
 
 
 @pytest.mark.parametrize("selection", ["rise", "fitness"])
@@ -154,6 +155,25 @@ def test_heights_are_compared_to_the_resolution():
     assert result(0, 0.000031).score(exact) > result(1, -0.000012).score(exact)
     with pytest.raises(ValueError, match="resolution"):
         EvolveConfig(resolution=-1.0)
+
+
+def test_the_effort_cost_makes_a_straighter_robot_of_equal_rise_the_better_one():
+    """Score = rise - cost x wave activity, then to the resolution: a mutant that lifts as
+    high but bends less replaces its parent, one that bends more does not, and one that
+    lifts a centimetre higher for a little more bending still does."""
+    cfg = EvolveConfig(resolution=0.01, compare="stored", effort_cost=0.2)
+    assert result(0, 0.70, 0.25).score(cfg) == pytest.approx(0.65)
+    assert result(0, 0.70, 0.25).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
+    state = ClimbState.start(np.zeros(4), result(0, 0.70, 0.25), cfg)
+    climber = make_climber(cfg, state)
+    assert not climber.tell(climber.ask(), [result(1, 0.70, 0.30)])  # bends more
+    assert climber.tell(climber.ask(), [result(2, 0.70, 0.10)])  # bends less: 0.68
+    assert not climber.tell(climber.ask(), [result(3, 0.73, 0.30)])  # 0.67 < 0.68
+    assert climber.tell(climber.ask(), [result(4, 0.76, 0.30)])  # 0.70
+    assert state.history_wave_activity == [0.25, 0.10, 0.30]
+    assert state.history_fitness == [0.70, 0.70, 0.76]
+    with pytest.raises(ValueError, match="effort_cost"):
+        EvolveConfig(effort_cost=-0.1)
 
 
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
@@ -385,6 +405,45 @@ def test_a_run_made_before_w3_had_its_own_mutation_size_rebuilds_its_history(
     rebuilt = chromosome_at(record.initial, record.state.history_evaluation[1:], record.evolve,
                             record.seed, record.evolve.widths(record.layout))
     assert np.array_equal(rebuilt, record.state.parent)
+
+
+def test_a_run_made_before_the_effort_cost_reads_back_with_none(
+        runner, short_trace, tmp_path):
+    """No ``effort_cost`` in its config, no ``history/wave_activity``: it cost nothing, and
+    the wave activity of its accepted chromosomes is unknown (NaN)."""
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "4", "--workers",
+                                          "1", "--effort-cost", "0.3")).exit_code == 0
+    assert read_evolution(out).evolve.effort_cost == 0.3
+    artefact = read_artefact(out)
+    old = {k: v for k, v in artefact.config["evolve"].items() if k != "effort_cost"}
+    kept = {k: v for k, v in artefact.datasets.items() if k != "history/wave_activity"}
+    write_artefact(out, "evolution", kept, config=dict(artefact.config, evolve=old),
+                   seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
+                   summary=artefact.summary)
+    record = read_evolution(out)
+    assert record.evolve.effort_cost == 0.0
+    waves = record.state.history_wave_activity
+    assert len(waves) == len(record.state.history_evaluation) and np.all(np.isnan(waves))
+
+
+def test_the_effort_cost_is_an_option_scored_as_stored(runner, short_trace, tmp_path):
+    """The best's stored score is its rise less the cost of its wave activity, both as its
+    replay measures them; the fitness stays the paper's; a negative cost is one line."""
+    out = tmp_path / "e.h5"
+    run = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "6", "--workers",
+                                         "1", "--effort-cost", "0.5"))
+    assert run.exit_code == 0, run.output
+    summary, state = json.loads(run.stdout), read_evolution(out).state
+    assert summary["best_wave_activity"] == state.history_wave_activity[-1] > 0.0
+    replayed = replay_evolved(out).summary
+    assert replayed["fitness"] == state.parent_fitness
+    assert replayed["wave_activity"] == state.history_wave_activity[-1]
+    assert state.parent_score == replayed["rise_m"] - 0.5 * replayed["wave_activity"]
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
+                                                         "--evaluations", "2",
+                                                         "--effort-cost", "-1")))
+    assert "effort_cost must be >= 0" in line and not (tmp_path / "x.h5").exists()
 
 
 def test_mutation_sizes_are_options_and_must_be_positive(runner, short_trace, tmp_path):

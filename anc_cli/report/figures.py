@@ -47,24 +47,31 @@ def _title(trace: str) -> str:
 
 
 def fitness_history(found: Collection, out: Path) -> str | None:
-    """Fitness of every accepted chromosome against its index and its evaluation count."""
+    """Fitness of every accepted chromosome against its index and its evaluation count, and
+    (runs that kept it) how much it bent, against the evaluation count."""
     runs = {t: found.evolutions[t] for t in found.experiments if t in found.evolutions}
     if not runs:
         return None
-    fig = Figure(figsize=(10, 4), layout="constrained")
-    by_accepted, by_evaluation = fig.subplots(1, 2)
+    fig = Figure(figsize=(14, 4), layout="constrained")
+    by_accepted, by_evaluation, bending = fig.subplots(1, 3)
     for trace, run in runs.items():
         fitness, evaluation = run["history/fitness"], run["history/evaluation"]
         label = f"{_title(trace)} ({len(fitness) - 1} accepted)"
         by_accepted.step(np.arange(len(fitness)), fitness, where="post", label=label)
         by_evaluation.step(evaluation, fitness, where="post", label=label)
+        wave = run["history/wave_activity"] if "history/wave_activity" in run else None
+        if wave is not None and np.all(np.isfinite(wave)):
+            bending.step(evaluation, wave, where="post", label=_title(trace))
     by_accepted.set(xlabel="accepted mutations", ylabel="fitness: ball rise, m (clipped at 0)",
                     title="Fitness of each accepted mutant")
     by_evaluation.set(xlabel="evaluations (mutants tried)", ylabel="fitness, m",
                       title="... against the mutants tried")
-    for ax in (by_accepted, by_evaluation):
+    bending.set(xlabel="evaluations (mutants tried)", ylabel="wave activity, mean |u - 0.5|",
+                title="How much each accepted mutant bent", ylim=(0.0, 0.5))
+    for ax in (by_accepted, by_evaluation, bending):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     return _save(fig, out, "fitness.png")
 
 

@@ -43,7 +43,8 @@ def experiment_rows(found: Collection) -> list[dict[str, Any]]:
             row.update(evaluations=s.get("evaluations"), accepted=s.get("accepted"),
                        best_fitness=s.get("best_fitness"),
                        first_win_evaluation=s.get("first_win_evaluation"),
-                       initial_won=s.get("initial_won"), seconds=s.get("seconds"))
+                       initial_won=s.get("initial_won"), seconds=s.get("seconds"),
+                       effort_cost=float(run.config.get("evolve", {}).get("effort_cost", 0.0)))
         replay = found.evolved_replay(trace)
         if replay is not None:
             f = replay.figures

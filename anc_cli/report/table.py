@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-COLUMNS = {"experiment": "experiment", "evaluations": "evaluations", "accepted": "accepted",
+COLUMNS = {"experiment": "experiment", "effort_cost": "effort cost, m",
+           "evaluations": "evaluations", "accepted": "accepted",
            "best_fitness": "best fitness, m", "first_win_evaluation": "first win at",
            "outcome": "evolved robot", "fresh_wins": "wins, fresh noise", "rise_m": "rise, m",
            "wave_activity": "wave |u-0.5|",
