@@ -258,9 +258,13 @@ def evolve(
         "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop) changes by up to "
         "+- this.")]
     = EvolveConfig.w3_mutation_size,
+    win_height: Annotated[str, typer.Option(
+        "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
+        "exit (the line it crossed: the robot's top plus the radius).")]
+    = EvolveConfig.win_height,
     effort_cost: Annotated[float, typer.Option(
-        "--effort-cost", help="Score = rise - this x wave activity (mean |u - 0.5|), m: the "
-        "price of bending (0: the paper's fitness alone).")]
+        "--effort-cost", help="A won game scores its rise less this x its wave activity "
+        "(mean |u - 0.5|), m: the price of bending (0: the paper's fitness alone).")]
     = EvolveConfig.effort_cost,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
@@ -284,6 +288,7 @@ def evolve(
                                                   resolution=resolution,
                                                   mutation_size=mutation_size,
                                                   w3_mutation_size=w3_mutation_size,
+                                                  win_height=win_height,
                                                   effort_cost=effort_cost),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:

@@ -42,10 +42,12 @@ from anc_cli.controller import Brain, NeuralController
 from anc_cli.genome import GeneLayout
 from anc_cli.replay import replay
 from anc_cli.traces import Trace
+from anc_cli.world.game import WON
 
 STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4}
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
+WIN_HEIGHTS = ("ball", "exit")
 
 
 def stream(seed: int, name: str, index: int = 0) -> np.random.Generator:
@@ -67,7 +69,9 @@ class EvolveConfig:
     compare: str = "stored"  # "stored": the score the parent got when it was accepted (the
     # paper's rule, blind to a lucky draw); "mean": each generation replays the parent too
     # (same noise as its mutants) and the mutants must reach the mean of all its replays
-    effort_cost: float = 0.0  # m of score per unit of wave activity (see Evaluation.score)
+    win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the "exit"
+    # line it crossed (the robot's top plus the radius), which no tick of flight adds to
+    effort_cost: float = 0.0  # a won game's price per unit of wave activity, m (Evaluation.score)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -80,6 +84,8 @@ class EvolveConfig:
             raise ValueError(f"compare must be one of {COMPARES}, got {self.compare!r}")
         if self.resolution < 0.0:
             raise ValueError(f"resolution must be >= 0, got {self.resolution}")
+        if self.win_height not in WIN_HEIGHTS:
+            raise ValueError(f"win_height must be one of {WIN_HEIGHTS}, got {self.win_height!r}")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:
@@ -144,23 +150,35 @@ class Evaluation:
     ticks: int
     rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
     wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
+    exit_rise: float | None = None  # won: the exit line's height minus h_i, m
 
     def score(self, cfg: EvolveConfig) -> float:
-        """What selection compares: the rise (or the fitness) to ``cfg.resolution`` m, less
-        ``cfg.effort_cost`` times the wave activity.
+        """What selection compares: the rise (or the fitness; for a won game, with
+        ``win_height="exit"``, the rise to the exit line) to ``cfg.resolution`` m; for a won
+        game, less ``cfg.effort_cost`` times the wave activity.
+
+        The game is judged once a tick, so a won ball's centre is up to one tick of flight
+        above the line it crossed: at 3.3 m/s, 5.5 cm. Measured there, a flick out of the gap
+        outscores a straighter robot whose top stood higher ("exit" scores the line).
 
         A held ball's height differs by micrometres from one mutant (and one noise draw) to
         the next; compared to the last bit, those differences would pass for progress, and a
         parent that held the ball a hair higher by luck would block every neutral mutant.
 
-        The effort cost is the price of bending (like Gymnasium's ``ctrl_cost_weight``). With
-        none, a wave that neither helps nor hurts is neutral and drifts; with it, a robot bends
-        only as much as the rise repays (README, "Where the experiments stand"). It is not
-        rounded: among mutants that lift the ball to the same centimetre, bending a little
-        less is a little better."""
+        The effort cost prices bending once the ball is out. Until then the game is to lift
+        it at all, and charging for the wave would tax the search for the lift (a cost on
+        every game left seed 1 of the low trace holding the ball through 800 mutants, where
+        without it it won at evaluation 67). Among winners, with no cost a wave that neither
+        helps nor hurts is neutral and drifts; with it, the winner that bends less is the
+        better one (README, "Where the experiments stand"). It is not rounded: of two games
+        won to the same centimetre, bending a little less is a little better."""
         height = self.rise if cfg.selection == "rise" else self.fitness
+        if self.outcome == WON and cfg.win_height == "exit" and self.exit_rise is not None:
+            height = self.exit_rise
         if cfg.resolution > 0.0:
             height = math.floor(height / cfg.resolution + 0.5) * cfg.resolution
+        if self.outcome != WON:
+            return height
         return height - cfg.effort_cost * self.wave_activity
 
 
@@ -187,7 +205,9 @@ def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation
 def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
     result = replay(problem.trace, controller)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
-                      ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity)
+                      ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
+                      exit_rise=None if result.exit_height is None
+                      else result.exit_height - result.release_height)
 
 
 # ------------------------------------------------------------------ the climber

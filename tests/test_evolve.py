@@ -87,8 +87,9 @@ def make_climber(cfg: EvolveConfig, state: ClimbState, seed: int = 0) -> HillCli
     return HillClimber(cfg, state, seed, np.full(state.parent.size, cfg.mutation_size))
 
 
-def result(index: int, rise: float, wave: float = 0.0) -> Evaluation:
-    return Evaluation(index, max(rise, 0.0), None, 5, rise, wave)
+def result(index: int, rise: float, wave: float = 0.0, outcome: str | None = None
+           ) -> Evaluation:
+    return Evaluation(index, max(rise, 0.0), outcome, 5, rise, wave)
 
 
 @pytest.mark.parametrize("selection", ["rise", "fitness"])
@@ -157,23 +158,50 @@ def test_heights_are_compared_to_the_resolution():
         EvolveConfig(resolution=-1.0)
 
 
-def test_the_effort_cost_makes_a_straighter_robot_of_equal_rise_the_better_one():
-    """Score = rise - cost x wave activity, then to the resolution: a mutant that lifts as
-    high but bends less replaces its parent, one that bends more does not, and one that
-    lifts a centimetre higher for a little more bending still does."""
+def test_the_effort_cost_makes_a_straighter_winner_of_equal_rise_the_better_one():
+    """A won game scores its rise (to the resolution) less cost x wave activity: a winner that
+    lifts as high but bends less replaces its parent, one that bends more does not, and one
+    that lifts a centimetre higher for a little more bending still does."""
     cfg = EvolveConfig(resolution=0.01, compare="stored", effort_cost=0.2)
-    assert result(0, 0.70, 0.25).score(cfg) == pytest.approx(0.65)
-    assert result(0, 0.70, 0.25).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
-    state = ClimbState.start(np.zeros(4), result(0, 0.70, 0.25), cfg)
+    assert won(0, 0.70, 0.25).score(cfg) == pytest.approx(0.65)
+    assert won(0, 0.70, 0.25).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
+    state = ClimbState.start(np.zeros(4), won(0, 0.70, 0.25), cfg)
     climber = make_climber(cfg, state)
-    assert not climber.tell(climber.ask(), [result(1, 0.70, 0.30)])  # bends more
-    assert climber.tell(climber.ask(), [result(2, 0.70, 0.10)])  # bends less: 0.68
-    assert not climber.tell(climber.ask(), [result(3, 0.73, 0.30)])  # 0.67 < 0.68
-    assert climber.tell(climber.ask(), [result(4, 0.76, 0.30)])  # 0.70
+    assert not climber.tell(climber.ask(), [won(1, 0.70, 0.30)])  # bends more
+    assert climber.tell(climber.ask(), [won(2, 0.70, 0.10)])  # bends less: 0.68
+    assert not climber.tell(climber.ask(), [won(3, 0.73, 0.30)])  # 0.67 < 0.68
+    assert climber.tell(climber.ask(), [won(4, 0.76, 0.30)])  # 0.70
     assert state.history_wave_activity == [0.25, 0.10, 0.30]
     assert state.history_fitness == [0.70, 0.70, 0.76]
     with pytest.raises(ValueError, match="effort_cost"):
         EvolveConfig(effort_cost=-0.1)
+
+
+def test_bending_costs_nothing_until_the_ball_is_out():
+    """A held or dropped ball scores its rise alone, however much the robot bent, so the
+    search for the lift is not taxed; a win always beats a hold it out-rises."""
+    cfg = EvolveConfig(effort_cost=0.2)
+    assert result(0, 0.40, 0.30).score(cfg) == result(0, 0.40, 0.0).score(cfg) == 0.40
+    assert result(0, -0.8, 0.30, "lost").score(cfg) == -0.8
+    assert won(0, 0.70, 0.5).score(cfg) > result(0, 0.40, 0.0).score(cfg)
+
+
+def test_a_win_can_be_scored_at_the_line_it_crossed():
+    """With win_height="exit", a won game's height is its exit rise (the line it crossed),
+    not the ball's centre a tick of flight later; other games keep their rise."""
+    flick = dataclasses.replace(won(1, 0.731, 0.25), exit_rise=0.681)
+    upright = dataclasses.replace(won(2, 0.700, 0.0), exit_rise=0.700)
+    assert flick.score(EvolveConfig()) > upright.score(EvolveConfig())  # SPEC: the centre
+    exit = EvolveConfig(win_height="exit")
+    assert flick.score(exit) == 0.681 and upright.score(exit) == 0.700
+    held = dataclasses.replace(result(3, 0.4), exit_rise=None)
+    assert held.score(exit) == 0.4
+    with pytest.raises(ValueError, match="win_height"):
+        EvolveConfig(win_height="top")
+
+
+def won(index: int, rise: float, wave: float) -> Evaluation:
+    return result(index, rise, wave, "won")
 
 
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
@@ -409,38 +437,43 @@ def test_a_run_made_before_w3_had_its_own_mutation_size_rebuilds_its_history(
 
 def test_a_run_made_before_the_effort_cost_reads_back_with_none(
         runner, short_trace, tmp_path):
-    """No ``effort_cost`` in its config, no ``history/wave_activity``: it cost nothing, and
-    the wave activity of its accepted chromosomes is unknown (NaN)."""
+    """No ``effort_cost`` or ``win_height`` in its config, no ``history/wave_activity``: it
+    cost nothing, a win scored the ball's centre, and the wave activity of its accepted
+    chromosomes is unknown (NaN)."""
     out = tmp_path / "e.h5"
     assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "4", "--workers",
-                                          "1", "--effort-cost", "0.3")).exit_code == 0
+                                          "1", "--effort-cost", "0.3", "--win-height",
+                                          "exit")).exit_code == 0
     assert read_evolution(out).evolve.effort_cost == 0.3
     artefact = read_artefact(out)
-    old = {k: v for k, v in artefact.config["evolve"].items() if k != "effort_cost"}
+    old = {k: v for k, v in artefact.config["evolve"].items()
+           if k not in ("effort_cost", "win_height")}
     kept = {k: v for k, v in artefact.datasets.items() if k != "history/wave_activity"}
     write_artefact(out, "evolution", kept, config=dict(artefact.config, evolve=old),
                    seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
                    summary=artefact.summary)
     record = read_evolution(out)
-    assert record.evolve.effort_cost == 0.0
+    assert record.evolve.effort_cost == 0.0 and record.evolve.win_height == "ball"
     waves = record.state.history_wave_activity
     assert len(waves) == len(record.state.history_evaluation) and np.all(np.isnan(waves))
 
 
-def test_the_effort_cost_is_an_option_scored_as_stored(runner, short_trace, tmp_path):
-    """The best's stored score is its rise less the cost of its wave activity, both as its
-    replay measures them; the fitness stays the paper's; a negative cost is one line."""
-    out = tmp_path / "e.h5"
-    run = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "6", "--workers",
-                                         "1", "--effort-cost", "0.5"))
+def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
+    """On the busy trace, where mutants win: a won best's stored score is its rise less the
+    cost of its wave activity, both as its replay measures them; the fitness stays the
+    paper's; a negative cost is one line."""
+    out, trace = tmp_path / "e.h5", ROOT / "traces" / "high.h5"
+    run = runner.invoke(app, evolve_args(trace, out, "--evaluations", "4", "--workers", "1",
+                                         "--effort-cost", "0.5"))
     assert run.exit_code == 0, run.output
     summary, state = json.loads(run.stdout), read_evolution(out).state
+    assert summary["won"], "the test needs a won best (seed 0 wins at evaluation 2)"
     assert summary["best_wave_activity"] == state.history_wave_activity[-1] > 0.0
     replayed = replay_evolved(out).summary
     assert replayed["fitness"] == state.parent_fitness
     assert replayed["wave_activity"] == state.history_wave_activity[-1]
     assert state.parent_score == replayed["rise_m"] - 0.5 * replayed["wave_activity"]
-    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
+    line = one_error_line(runner.invoke(app, evolve_args(trace, tmp_path / "x.h5",
                                                          "--evaluations", "2",
                                                          "--effort-cost", "-1")))
     assert "effort_cost must be >= 0" in line and not (tmp_path / "x.h5").exists()

@@ -9,7 +9,7 @@ import pytest
 from anc_cli.baselines import make_baseline
 from anc_cli.bots import record_bot
 from anc_cli.config import WorldConfig
-from anc_cli.replay import replay
+from anc_cli.replay import TrajectoryRecorder, replay
 from anc_cli.traces import read_trace
 
 TRACES = Path(__file__).resolve().parents[1] / "traces"
@@ -66,3 +66,20 @@ def test_bots_play_from_what_they_see():
     assert not first.move[first.release_tick:].any() and not first.bend.any()
     high, _ = record_bot("high", CFG, 10, 10)
     assert high.bend[high.release_tick + 1:].all()
+
+
+def test_a_won_game_knows_the_line_its_ball_crossed():
+    """The exit height is the straight robot's top (16 segments of 0.1 m) plus the radius;
+    the ball's centre, judged once a tick, is above it by less than one tick of its flight;
+    a game not won has none."""
+    trace = read_trace(TRACES / "high.h5")
+    recorder = TrajectoryRecorder()
+    won = replay(trace, make_baseline("straight", trace.world), recorder)
+    assert won.won
+    cfg = trace.world
+    assert won.exit_height == pytest.approx(cfg.n_joints * cfg.segment_length + cfg.ball_radius,
+                                            abs=0.01)
+    climb = recorder.arrays()["ball/velocity"][-1][1] * cfg.control_dt
+    assert 0.0 < won.final_height - won.exit_height <= climb + 1e-3
+    held = replay(read_trace(TRACES / "low.h5"), make_baseline("straight", cfg))
+    assert held.exit_height is None and held.summary()["exit_height_m"] is None
