@@ -22,6 +22,10 @@ DRAWS ?= 12  # fresh noise draws each evolved robot is also played on (learnt, o
 # "Where the experiments stand")
 BUDGET_low ?= --evaluations 800
 BUDGET_high ?= --evaluations 1500 --resolution 0.01
+# how both experiments score a won game: at the line the ball crossed, less 0.1 m per unit of
+# wave activity (mean |u - 0.5|). Without a price, a wave that does not spoil the lift drifts,
+# and the robot on the busy trace waves as much as the other (README)
+CLIMBER ?= --win-height exit --effort-cost 0.1
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000
@@ -43,7 +47,7 @@ $(NETS): $(ART)/%.h5: $(STAMP)
 # evolution checkpoints into $@.run (kept if interrupted: the next make resumes it), and the
 # result takes the real name only when the run is complete
 $(EVOLVED): $(ART)/evolved-%.h5: traces/%.h5 $(NETS)
-	$(ANC) evolve --trace $< --weights-dir $(ART) $(BUDGET_$*) --seed $(SEED) \
+	$(ANC) evolve --trace $< --weights-dir $(ART) $(BUDGET_$*) $(CLIMBER) --seed $(SEED) \
 		--workers $(WORKERS) --resume --out $@.run
 	mv $@.run $@
 

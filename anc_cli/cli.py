@@ -260,11 +260,11 @@ def evolve(
     = EvolveConfig.w3_mutation_size,
     win_height: Annotated[str, typer.Option(
         "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
-        "exit (the line it crossed: the robot's top plus the radius).")]
+        "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
     = EvolveConfig.win_height,
     effort_cost: Annotated[float, typer.Option(
-        "--effort-cost", help="A won game scores its rise less this x its wave activity "
-        "(mean |u - 0.5|), m: the price of bending (0: the paper's fitness alone).")]
+        "--effort-cost", help="A won game gains this x the wave activity (mean |u - 0.5|) it "
+        "did not spend, of 0.5, m: wins that bend less rank higher (0: the paper's fitness).")]
     = EvolveConfig.effort_cost,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,

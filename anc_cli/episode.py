@@ -34,7 +34,6 @@ class EpisodeResult:
     final_height: float
     max_height: float
     wave_activity: float = 0.0  # mean |u - 0.5| from the release on (see wave_activity)
-    exit_height: float | None = None  # won: where the ball left the gap (see run_episode)
 
     @property
     def won(self) -> bool:
@@ -53,7 +52,7 @@ class EpisodeResult:
         return {"outcome": self.outcome, "won": self.won, "ticks": self.ticks,
                 "release_tick": self.release_tick, "rise_m": self.rise,
                 "max_height_m": self.max_height, "fitness": self.fitness,
-                "wave_activity": self.wave_activity, "exit_height_m": self.exit_height}
+                "wave_activity": self.wave_activity}
 
 
 def wave_activity(outputs: np.ndarray) -> float:
@@ -67,15 +66,10 @@ OnTick = Callable[[World, np.ndarray, HumanAction], None]
 
 def run_episode(world: World, human: Human, controller: Controller, ticks: int,
                 stop_at_outcome: bool = True, on_tick: OnTick | None = None) -> EpisodeResult:
-    """Play ``ticks`` control ticks (fewer if the game ends and ``stop_at_outcome``).
-
-    A won game's ``exit_height`` is the height of the line the ball's centre crossed to win:
-    the robot's top plus the radius, at the tick it was won. The game is judged once a tick,
-    so by then the ball's centre is up to one tick of flight above that line."""
+    """Play ``ticks`` control ticks (fewer if the game ends and ``stop_at_outcome``)."""
     release_height = world.ball_start[1]
     max_height = release_height
     released_outputs = []  # (T', n) the muscle commands from the release on
-    exit_height = None
     for _ in range(ticks):
         action, release = human.act(world)
         if release:
@@ -86,8 +80,6 @@ def run_episode(world: World, human: Human, controller: Controller, ticks: int,
         if world.released:
             max_height = max(max_height, height)
             released_outputs.append(np.array(outputs, dtype=float))
-        if world.outcome == game.WON and exit_height is None:
-            exit_height = world.robot_top() + world.cfg.ball_radius
         if on_tick is not None:
             on_tick(world, outputs, action)
         if stop_at_outcome and world.outcome is not None:
@@ -96,5 +88,4 @@ def run_episode(world: World, human: Human, controller: Controller, ticks: int,
     return EpisodeResult(outcome=world.outcome, ticks=world.tick, release_tick=world.release_tick,
                          release_height=release_height, final_height=float(final),
                          max_height=float(max_height),
-                         wave_activity=wave_activity(np.array(released_outputs)),
-                         exit_height=exit_height)
+                         wave_activity=wave_activity(np.array(released_outputs)))

@@ -42,12 +42,13 @@ from anc_cli.controller import Brain, NeuralController
 from anc_cli.genome import GeneLayout
 from anc_cli.replay import replay
 from anc_cli.traces import Trace
-from anc_cli.world.game import WON
+from anc_cli.world.game import WON, exit_height
 
 STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4}
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
 WIN_HEIGHTS = ("ball", "exit")
+MAX_BEND = 0.5  # the most wave activity a robot can have: every |u - 0.5| at its limit
 
 
 def stream(seed: int, name: str, index: int = 0) -> np.random.Generator:
@@ -69,9 +70,9 @@ class EvolveConfig:
     compare: str = "stored"  # "stored": the score the parent got when it was accepted (the
     # paper's rule, blind to a lucky draw); "mean": each generation replays the parent too
     # (same noise as its mutants) and the mutants must reach the mean of all its replays
-    win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the "exit"
-    # line it crossed (the robot's top plus the radius), which no tick of flight adds to
-    effort_cost: float = 0.0  # a won game's price per unit of wave activity, m (Evaluation.score)
+    win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the gap's
+    # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
+    effort_cost: float = 0.0  # a win's gain per unit of wave activity it saved, m (see score)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -150,36 +151,38 @@ class Evaluation:
     ticks: int
     rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
     wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
-    exit_rise: float | None = None  # won: the exit line's height minus h_i, m
+    exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
 
     def score(self, cfg: EvolveConfig) -> float:
-        """What selection compares: the rise (or the fitness; for a won game, with
-        ``win_height="exit"``, the rise to the exit line) to ``cfg.resolution`` m; for a won
-        game, less ``cfg.effort_cost`` times the wave activity.
-
-        The game is judged once a tick, so a won ball's centre is up to one tick of flight
-        above the line it crossed: at 3.3 m/s, 5.5 cm. Measured there, a flick out of the gap
-        outscores a straighter robot whose top stood higher ("exit" scores the line).
+        """What selection compares, m: the rise (or the fitness) to ``cfg.resolution``; a won
+        game's height, with ``win_height="exit"``, is the gap's exit, and it gains
+        ``cfg.effort_cost`` for each unit of wave activity it did not spend.
 
         A held ball's height differs by micrometres from one mutant (and one noise draw) to
         the next; compared to the last bit, those differences would pass for progress, and a
         parent that held the ball a hair higher by luck would block every neutral mutant.
 
-        The effort cost prices bending once the ball is out. Until then the game is to lift
-        it at all, and charging for the wave would tax the search for the lift (a cost on
-        every game left seed 1 of the low trace holding the ball through 800 mutants, where
-        without it it won at evaluation 67). Among winners, with no cost a wave that neither
-        helps nor hurts is neutral and drifts; with it, the winner that bends less is the
-        better one (README, "Where the experiments stand"). It is not rounded: of two games
-        won to the same centimetre, bending a little less is a little better."""
+        The game is judged once a tick, so a won ball's centre is up to one tick of flight
+        above the exit: 5.5 cm at 3.3 m/s. Measured there, a flick out of the gap outscores
+        a robot that stood straight while the human lifted. "exit" scores every win at the
+        exit itself, above every game still in play.
+
+        The effort saving, ``effort_cost * (MAX_BEND - wave activity)`` (at least 0), ranks
+        wins by how little the robot bent (as Gymnasium's ``ctrl_cost_weight`` prices
+        actions): without it a wave that neither helps nor hurts the lift is neutral and
+        drifts. Games not won gain nothing: until the ball is out the game is to lift it at
+        all, and a price on bending there taxed the search for the lift (README, "Where the
+        experiments stand"). The saving is not rounded: of two wins, bending a little less is
+        a little better."""
         height = self.rise if cfg.selection == "rise" else self.fitness
-        if self.outcome == WON and cfg.win_height == "exit" and self.exit_rise is not None:
+        won = self.outcome == WON
+        if won and cfg.win_height == "exit" and self.exit_rise is not None:
             height = self.exit_rise
         if cfg.resolution > 0.0:
             height = math.floor(height / cfg.resolution + 0.5) * cfg.resolution
-        if self.outcome != WON:
+        if not won:
             return height
-        return height - cfg.effort_cost * self.wave_activity
+        return height + cfg.effort_cost * (MAX_BEND - self.wave_activity)
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int,
@@ -206,8 +209,7 @@ def _played(problem: Problem, controller: NeuralController, index: int) -> Evalu
     result = replay(problem.trace, controller)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
-                      exit_rise=None if result.exit_height is None
-                      else result.exit_height - result.release_height)
+                      exit_rise=exit_height(problem.trace.world) - result.release_height)
 
 
 # ------------------------------------------------------------------ the climber

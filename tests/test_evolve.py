@@ -159,18 +159,18 @@ def test_heights_are_compared_to_the_resolution():
 
 
 def test_the_effort_cost_makes_a_straighter_winner_of_equal_rise_the_better_one():
-    """A won game scores its rise (to the resolution) less cost x wave activity: a winner that
-    lifts as high but bends less replaces its parent, one that bends more does not, and one
-    that lifts a centimetre higher for a little more bending still does."""
+    """A won game gains cost x (0.5 - wave activity): a winner that lifts as high but bends
+    less replaces its parent, one that bends more does not, and one that lifts a centimetre
+    higher for a little more bending still does."""
     cfg = EvolveConfig(resolution=0.01, compare="stored", effort_cost=0.2)
-    assert won(0, 0.70, 0.25).score(cfg) == pytest.approx(0.65)
+    assert won(0, 0.70, 0.25).score(cfg) == pytest.approx(0.75)
     assert won(0, 0.70, 0.25).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
     state = ClimbState.start(np.zeros(4), won(0, 0.70, 0.25), cfg)
     climber = make_climber(cfg, state)
     assert not climber.tell(climber.ask(), [won(1, 0.70, 0.30)])  # bends more
-    assert climber.tell(climber.ask(), [won(2, 0.70, 0.10)])  # bends less: 0.68
-    assert not climber.tell(climber.ask(), [won(3, 0.73, 0.30)])  # 0.67 < 0.68
-    assert climber.tell(climber.ask(), [won(4, 0.76, 0.30)])  # 0.70
+    assert climber.tell(climber.ask(), [won(2, 0.70, 0.10)])  # bends less: 0.78
+    assert not climber.tell(climber.ask(), [won(3, 0.73, 0.30)])  # 0.77 < 0.78
+    assert climber.tell(climber.ask(), [won(4, 0.76, 0.30)])  # 0.80
     assert state.history_wave_activity == [0.25, 0.10, 0.30]
     assert state.history_fitness == [0.70, 0.70, 0.76]
     with pytest.raises(ValueError, match="effort_cost"):
@@ -179,23 +179,25 @@ def test_the_effort_cost_makes_a_straighter_winner_of_equal_rise_the_better_one(
 
 def test_bending_costs_nothing_until_the_ball_is_out():
     """A held or dropped ball scores its rise alone, however much the robot bent, so the
-    search for the lift is not taxed; a win always beats a hold it out-rises."""
+    search for the lift is not taxed; a win never scores below its own rise."""
     cfg = EvolveConfig(effort_cost=0.2)
     assert result(0, 0.40, 0.30).score(cfg) == result(0, 0.40, 0.0).score(cfg) == 0.40
     assert result(0, -0.8, 0.30, "lost").score(cfg) == -0.8
-    assert won(0, 0.70, 0.5).score(cfg) > result(0, 0.40, 0.0).score(cfg)
+    assert won(0, 0.70, 0.5).score(cfg) == 0.70 < won(0, 0.70, 0.49).score(cfg)
 
 
-def test_a_win_can_be_scored_at_the_line_it_crossed():
-    """With win_height="exit", a won game's height is its exit rise (the line it crossed),
-    not the ball's centre a tick of flight later; other games keep their rise."""
-    flick = dataclasses.replace(won(1, 0.731, 0.25), exit_rise=0.681)
-    upright = dataclasses.replace(won(2, 0.700, 0.0), exit_rise=0.700)
+def test_a_win_can_be_scored_at_the_gaps_exit():
+    """With win_height="exit", every win scores the exit's rise (the ball's centre is a tick
+    of flight above it, more for a flick), so no game in play can outscore a win, however
+    much it bent; other games keep their rise."""
+    flick = dataclasses.replace(won(1, 0.80, 0.25), exit_rise=0.76)
+    upright = dataclasses.replace(won(2, 0.77, 0.0), exit_rise=0.76)
     assert flick.score(EvolveConfig()) > upright.score(EvolveConfig())  # SPEC: the centre
-    exit = EvolveConfig(win_height="exit")
-    assert flick.score(exit) == 0.681 and upright.score(exit) == 0.700
-    held = dataclasses.replace(result(3, 0.4), exit_rise=None)
-    assert held.score(exit) == 0.4
+    exit = EvolveConfig(win_height="exit", effort_cost=0.1)
+    assert flick.score(exit) == pytest.approx(0.785) and upright.score(exit) == 0.81
+    near_the_top = dataclasses.replace(result(3, 0.759), exit_rise=0.76)
+    bent_winner = dataclasses.replace(won(4, 0.77, 0.5), exit_rise=0.76)
+    assert near_the_top.score(exit) == 0.759 < bent_winner.score(exit) == 0.76
     with pytest.raises(ValueError, match="win_height"):
         EvolveConfig(win_height="top")
 
@@ -459,9 +461,9 @@ def test_a_run_made_before_the_effort_cost_reads_back_with_none(
 
 
 def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
-    """On the busy trace, where mutants win: a won best's stored score is its rise less the
-    cost of its wave activity, both as its replay measures them; the fitness stays the
-    paper's; a negative cost is one line."""
+    """On the busy trace, where mutants win: a won best's stored score is its rise plus the
+    effort it saved, both as its replay measures them; the fitness stays the paper's; a
+    negative cost is one line."""
     out, trace = tmp_path / "e.h5", ROOT / "traces" / "high.h5"
     run = runner.invoke(app, evolve_args(trace, out, "--evaluations", "4", "--workers", "1",
                                          "--effort-cost", "0.5"))
@@ -472,7 +474,7 @@ def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
     replayed = replay_evolved(out).summary
     assert replayed["fitness"] == state.parent_fitness
     assert replayed["wave_activity"] == state.history_wave_activity[-1]
-    assert state.parent_score == replayed["rise_m"] - 0.5 * replayed["wave_activity"]
+    assert state.parent_score == replayed["rise_m"] + 0.5 * (0.5 - replayed["wave_activity"])
     line = one_error_line(runner.invoke(app, evolve_args(trace, tmp_path / "x.h5",
                                                          "--evaluations", "2",
                                                          "--effort-cost", "-1")))

@@ -19,47 +19,68 @@ ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
 LOW_BUDGET = StopRule(evaluations=800)  # make all's BUDGET_low
 HIGH_BUDGET = StopRule(evaluations=1500)  # make all's BUDGET_high, with HIGH_CLIMBER
-HIGH_CLIMBER = EvolveConfig(resolution=0.01)
-LOW_CLIMBER = EvolveConfig()
+CLIMBER = {"win_height": "exit", "effort_cost": 0.1}  # make all's CLIMBER, both experiments
+HIGH_CLIMBER = EvolveConfig(resolution=0.01, **CLIMBER)
+LOW_CLIMBER = EvolveConfig(**CLIMBER)
+SEEDS = [0, 1, 2]
 FRESH_DRAWS = 12  # make all's DRAWS
 
 pytestmark = pytest.mark.long
 
 
-def evolve(trace: str, seed: int, out: Path, stop: StopRule,
-           climber: EvolveConfig = LOW_CLIMBER) -> dict:
+def evolve(trace: str, seed: int, out: Path, stop: StopRule, climber: EvolveConfig) -> dict:
     request = EvolveRequest(trace=ROOT / "traces" / trace, weights_dir=GOLDEN, out=out,
                             seed=seed, workers=2, stop=stop, evolve=climber)
     return evolve_experiment(request)
 
 
-def wins_on_fresh_noise(artefact: Path, accepted: int | None = None) -> int:
-    """Wins of the best (or the accepted-th) chromosome on the fresh draws the report shows."""
+@pytest.fixture(scope="module")
+def evolved(tmp_path_factory):
+    """``evolved(trace, seed)`` -> (artefact, summary) of make all's run, made once a module."""
+    folder, made = tmp_path_factory.mktemp("runs"), {}
+
+    def run(trace: str, seed: int) -> tuple[Path, dict]:
+        if (trace, seed) not in made:
+            out = folder / f"{trace}-{seed}.h5"
+            stop, climber = {"low": (LOW_BUDGET, LOW_CLIMBER),
+                             "high": (HIGH_BUDGET, HIGH_CLIMBER)}[trace]
+            made[trace, seed] = out, evolve(f"{trace}.h5", seed, out, stop, climber)
+        return made[trace, seed]
+    return run
+
+
+def wins_on_fresh_noise(artefact: Path, accepted: int | None = None) -> dict:
+    """The best (or the accepted-th) chromosome on the fresh draws the report shows."""
     chosen = evolved_replay(artefact, accepted=accepted)
-    return fresh_figures(chosen.problem, chosen.genes, FRESH_DRAWS)["fresh_wins"]
+    return fresh_figures(chosen.problem, chosen.genes, FRESH_DRAWS)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, tmp_path):
-    out = tmp_path / f"low-{seed}.h5"
-    summary = evolve("low.h5", seed, out, LOW_BUDGET)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evolved):
+    out, summary = evolved("low", seed)
     print(f"seed {seed}: first win at evaluation {summary['first_win_evaluation']}, "
           f"{summary['evaluations']} evaluations, {summary['accepted']} accepted")
     assert not summary["initial_won"] and summary["won"]
     replayed = replay_evolved(out).summary
     assert replayed["won"] and replayed["fitness"] == summary["best_fitness"]
-    fresh, initial = wins_on_fresh_noise(out), wins_on_fresh_noise(out, accepted=0)
+    fresh = wins_on_fresh_noise(out)["fresh_wins"]
+    initial = wins_on_fresh_noise(out, accepted=0)["fresh_wins"]
     print(f"seed {seed}: wins {fresh} of {FRESH_DRAWS} fresh noise draws (initial: {initial})")
     assert fresh >= FRESH_DRAWS // 3 > initial  # learnt, not one lucky draw
 
 
-@pytest.mark.xfail(reason="issue 5 open: with W3 steps of +-0.5 the high-trace robot waves "
-                          "0.254 against the low robot's 0.274 (make all, seed 0)", strict=False)
-def test_experiment_1_the_high_trace_robot_waves_less(tmp_path):
-    low, high = tmp_path / "low.h5", tmp_path / "high.h5"
-    evolve("low.h5", 0, low, LOW_BUDGET)
-    evolve("high.h5", 0, high, HIGH_BUDGET, HIGH_CLIMBER)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
+    """Markedly less wave (mean |u - 0.5|) than the low-trace robot of the same seed, while
+    the ball still rises, on the run's own noise and on fresh draws. (The share of ticks in
+    state 3 is 1.0 for both by the 5-flop's fixed wiring: README.)"""
+    (low, _), (high, summary) = evolved("low", seed), evolved("high", seed)
     low_robot, high_robot = replay_evolved(low).summary, replay_evolved(high).summary
-    print({"low": low_robot, "high": high_robot})
-    assert high_robot["rise_m"] > 0.3
+    fresh = wins_on_fresh_noise(high)
+    print(f"seed {seed}: wave {high_robot['wave_activity']:.3f} against "
+          f"{low_robot['wave_activity']:.3f}; rise {high_robot['rise_m']:.3f} m; fresh draws: "
+          f"{fresh['fresh_wins']} of {FRESH_DRAWS} won, mean rise "
+          f"{fresh['fresh_mean_rise_m']:.3f} m; {summary['accepted']} accepted")
+    assert high_robot["won"] and high_robot["rise_m"] > 0.3
     assert high_robot["wave_activity"] <= 2 / 3 * low_robot["wave_activity"]
+    assert fresh["fresh_mean_rise_m"] > 0.0

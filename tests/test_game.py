@@ -11,6 +11,7 @@ from anc_cli.bots import record_bot
 from anc_cli.config import WorldConfig
 from anc_cli.replay import TrajectoryRecorder, replay
 from anc_cli.traces import read_trace
+from anc_cli.world import game
 
 TRACES = Path(__file__).resolve().parents[1] / "traces"
 CFG = WorldConfig()
@@ -68,18 +69,16 @@ def test_bots_play_from_what_they_see():
     assert high.bend[high.release_tick + 1:].all()
 
 
-def test_a_won_game_knows_the_line_its_ball_crossed():
-    """The exit height is the straight robot's top (16 segments of 0.1 m) plus the radius;
-    the ball's centre, judged once a tick, is above it by less than one tick of its flight;
-    a game not won has none."""
+def test_a_won_ball_is_above_the_gaps_exit_by_at_most_a_tick_of_flight():
+    """The straight robot wins the busy trace: judged once a tick, its ball's centre is then
+    above the exit (its top plus the radius) by at most one tick of flight. A held ball never
+    reaches the exit."""
     trace = read_trace(TRACES / "high.h5")
     recorder = TrajectoryRecorder()
     won = replay(trace, make_baseline("straight", trace.world), recorder)
-    assert won.won
-    cfg = trace.world
-    assert won.exit_height == pytest.approx(cfg.n_joints * cfg.segment_length + cfg.ball_radius,
-                                            abs=0.01)
+    cfg, exit_at = trace.world, game.exit_height(trace.world)
+    assert won.won and exit_at == pytest.approx(1.7)
     climb = recorder.arrays()["ball/velocity"][-1][1] * cfg.control_dt
-    assert 0.0 < won.final_height - won.exit_height <= climb + 1e-3
+    assert -1e-3 < won.final_height - exit_at <= climb
     held = replay(read_trace(TRACES / "low.h5"), make_baseline("straight", cfg))
-    assert held.exit_height is None and held.summary()["exit_height_m"] is None
+    assert held.outcome is None and held.max_height < exit_at

@@ -25,6 +25,14 @@ def outcome(ball_y: float, robot_top: float, cfg: WorldConfig) -> str | None:
     return None
 
 
+def exit_height(cfg: WorldConfig) -> float:
+    """The gap's exit, m: a ball centred above it is out of the straight robot's reach (its
+    top, n_joints * segment_length, plus the radius). No game still in play has its ball's
+    centre above it; a won one has, by up to one tick of flight (the game is judged once a
+    tick)."""
+    return cfg.n_joints * cfg.segment_length + cfg.ball_radius
+
+
 def fitness(release_height: float, final_height: float) -> float:
     """The paper's fitness: the ball's rise, m, floored at 0."""
     return max(0.0, final_height - release_height)
