@@ -22,10 +22,10 @@ DRAWS ?= 12  # fresh noise draws each evolved robot is also played on (learnt, o
 # "Where the experiments stand")
 BUDGET_low ?= --evaluations 800
 BUDGET_high ?= --evaluations 1500 --resolution 0.01
-# how both experiments score a won game: at the line the ball crossed, less 0.1 m per unit of
-# wave activity (mean |u - 0.5|). Without a price, a wave that does not spoil the lift drifts,
+# how both experiments score a won game: at the gap's exit, plus 2 cm per bend-second (mean
+# |u - 0.5| x s) it did not spend. Without a price, a wave that does not spoil the lift drifts,
 # and the robot on the busy trace waves as much as the other (README)
-CLIMBER ?= --win-height exit --effort-cost 0.1
+CLIMBER ?= --win-height exit --effort-cost 0.02
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000

@@ -263,8 +263,9 @@ def evolve(
         "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
     = EvolveConfig.win_height,
     effort_cost: Annotated[float, typer.Option(
-        "--effort-cost", help="A won game gains this x the wave activity (mean |u - 0.5|) it "
-        "did not spend, of 0.5, m: wins that bend less rank higher (0: the paper's fitness).")]
+        "--effort-cost", help="A won game gains this, m, per bend-second it did not spend "
+        "(mean |u - 0.5| x s, of 0.5 over the trace): wins that bend less or sooner rank "
+        "higher (0: the paper's fitness).")]
     = EvolveConfig.effort_cost,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,

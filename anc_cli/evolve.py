@@ -39,6 +39,7 @@ import numpy as np
 
 from anc_cli.config import ControllerConfig
 from anc_cli.controller import Brain, NeuralController
+from anc_cli.episode import EpisodeResult
 from anc_cli.genome import GeneLayout
 from anc_cli.replay import replay
 from anc_cli.traces import Trace
@@ -72,7 +73,7 @@ class EvolveConfig:
     # (same noise as its mutants) and the mutants must reach the mean of all its replays
     win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the gap's
     # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
-    effort_cost: float = 0.0  # a win's gain per unit of wave activity it saved, m (see score)
+    effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -151,12 +152,13 @@ class Evaluation:
     ticks: int
     rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
     wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
+    bending_saved_s: float = 0.0  # bend-seconds not spent (see score), s
     exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
 
     def score(self, cfg: EvolveConfig) -> float:
         """What selection compares, m: the rise (or the fitness) to ``cfg.resolution``; a won
         game's height, with ``win_height="exit"``, is the gap's exit, and it gains
-        ``cfg.effort_cost`` for each unit of wave activity it did not spend.
+        ``cfg.effort_cost`` for each bend-second it did not spend.
 
         A held ball's height differs by micrometres from one mutant (and one noise draw) to
         the next; compared to the last bit, those differences would pass for progress, and a
@@ -167,13 +169,16 @@ class Evaluation:
         a robot that stood straight while the human lifted. "exit" scores every win at the
         exit itself, above every game still in play.
 
-        The effort saving, ``effort_cost * (MAX_BEND - wave activity)`` (at least 0), ranks
-        wins by how little the robot bent (as Gymnasium's ``ctrl_cost_weight`` prices
-        actions): without it a wave that neither helps nor hurts the lift is neutral and
-        drifts. Games not won gain nothing: until the ball is out the game is to lift it at
-        all, and a price on bending there taxed the search for the lift (README, "Where the
-        experiments stand"). The saving is not rounded: of two wins, bending a little less is
-        a little better."""
+        The effort saving ranks the wins by the bending they did not spend, as Gymnasium's
+        ``ctrl_cost_weight`` prices a robot's actions: ``effort_cost`` m per bend-second
+        saved. A game bends mean |u - 0.5| (at most ``MAX_BEND``) each tick from the release
+        to its end; it saves what it did not bend of the most the trace allows (``MAX_BEND``
+        over all the trace's time after the release). So a win saves by bending less and by
+        winning sooner. Without it a wave that neither helps nor spoils the lift is neutral
+        and drifts. Games not won gain nothing: until the ball is out the game is to lift it
+        at all, and a price on bending there taxed the search for the lift (README, "Where
+        the experiments stand"). The saving is not rounded: of two wins, saving a little more
+        is a little better."""
         height = self.rise if cfg.selection == "rise" else self.fitness
         won = self.outcome == WON
         if won and cfg.win_height == "exit" and self.exit_rise is not None:
@@ -182,7 +187,7 @@ class Evaluation:
             height = math.floor(height / cfg.resolution + 0.5) * cfg.resolution
         if not won:
             return height
-        return height + cfg.effort_cost * (MAX_BEND - self.wave_activity)
+        return height + cfg.effort_cost * self.bending_saved_s
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int,
@@ -205,10 +210,21 @@ def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation
     return _played(problem, make_controller(problem, genes, draw, "fresh"), -1 - draw)
 
 
+def bending_saved(trace: Trace, result: EpisodeResult) -> float:
+    """Bend-seconds a game did not spend, s: ``MAX_BEND`` over the trace's time after the
+    release, less its mean |u - 0.5| over its own ticks after the release times their time."""
+    if result.release_tick is None:
+        return 0.0
+    dt = trace.world.control_dt
+    most = MAX_BEND * (trace.ticks - result.release_tick) * dt
+    return most - result.wave_activity * (result.ticks - result.release_tick) * dt
+
+
 def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
     result = replay(problem.trace, controller)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
+                      bending_saved_s=bending_saved(problem.trace, result),
                       exit_rise=exit_height(problem.trace.world) - result.release_height)
 
 

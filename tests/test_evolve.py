@@ -18,6 +18,7 @@ import pytest
 from anc_cli.artefacts import read_artefact, write_artefact
 from anc_cli.cli import app
 from anc_cli.config import WorldConfig
+from anc_cli.episode import EpisodeResult
 from anc_cli.evolution_artefact import read_evolution
 from anc_cli.evolve import (
     Candidate,
@@ -26,6 +27,7 @@ from anc_cli.evolve import (
     EvolveConfig,
     HillClimber,
     StopRule,
+    bending_saved,
     chromosome_at,
     evaluate,
     evaluate_fresh,
@@ -87,9 +89,11 @@ def make_climber(cfg: EvolveConfig, state: ClimbState, seed: int = 0) -> HillCli
     return HillClimber(cfg, state, seed, np.full(state.parent.size, cfg.mutation_size))
 
 
-def result(index: int, rise: float, wave: float = 0.0, outcome: str | None = None
+def result(index: int, rise: float, saved: float = 0.0, outcome: str | None = None
            ) -> Evaluation:
-    return Evaluation(index, max(rise, 0.0), outcome, 5, rise, wave)
+    """An evaluation that rose ``rise`` m and did not spend ``saved`` bend-seconds."""
+    return Evaluation(index, max(rise, 0.0), outcome, 5, rise, wave_activity=0.5 - saved / 10,
+                      bending_saved_s=saved)
 
 
 @pytest.mark.parametrize("selection", ["rise", "fitness"])
@@ -159,19 +163,19 @@ def test_heights_are_compared_to_the_resolution():
 
 
 def test_the_effort_cost_makes_a_straighter_winner_of_equal_rise_the_better_one():
-    """A won game gains cost x (0.5 - wave activity): a winner that lifts as high but bends
-    less replaces its parent, one that bends more does not, and one that lifts a centimetre
-    higher for a little more bending still does."""
-    cfg = EvolveConfig(resolution=0.01, compare="stored", effort_cost=0.2)
-    assert won(0, 0.70, 0.25).score(cfg) == pytest.approx(0.75)
-    assert won(0, 0.70, 0.25).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
-    state = ClimbState.start(np.zeros(4), won(0, 0.70, 0.25), cfg)
+    """A won game gains cost x the bend-seconds it saved: a winner that lifts as high but
+    saves more replaces its parent, one that saves less does not, and one that lifts a
+    centimetre higher for a little less saving still does."""
+    cfg = EvolveConfig(resolution=0.01, compare="stored", effort_cost=0.02)
+    assert won(0, 0.70, 2.5).score(cfg) == pytest.approx(0.75)
+    assert won(0, 0.70, 2.5).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
+    state = ClimbState.start(np.zeros(4), won(0, 0.70, 2.5), cfg)
     climber = make_climber(cfg, state)
-    assert not climber.tell(climber.ask(), [won(1, 0.70, 0.30)])  # bends more
-    assert climber.tell(climber.ask(), [won(2, 0.70, 0.10)])  # bends less: 0.78
-    assert not climber.tell(climber.ask(), [won(3, 0.73, 0.30)])  # 0.77 < 0.78
-    assert climber.tell(climber.ask(), [won(4, 0.76, 0.30)])  # 0.80
-    assert state.history_wave_activity == [0.25, 0.10, 0.30]
+    assert not climber.tell(climber.ask(), [won(1, 0.70, 2.0)])  # saves less
+    assert climber.tell(climber.ask(), [won(2, 0.70, 4.0)])  # saves more: 0.78
+    assert not climber.tell(climber.ask(), [won(3, 0.73, 2.0)])  # 0.77 < 0.78
+    assert climber.tell(climber.ask(), [won(4, 0.76, 2.0)])  # 0.80
+    assert state.history_wave_activity == pytest.approx([0.25, 0.10, 0.30])
     assert state.history_fitness == [0.70, 0.70, 0.76]
     with pytest.raises(ValueError, match="effort_cost"):
         EvolveConfig(effort_cost=-0.1)
@@ -180,30 +184,45 @@ def test_the_effort_cost_makes_a_straighter_winner_of_equal_rise_the_better_one(
 def test_bending_costs_nothing_until_the_ball_is_out():
     """A held or dropped ball scores its rise alone, however much the robot bent, so the
     search for the lift is not taxed; a win never scores below its own rise."""
-    cfg = EvolveConfig(effort_cost=0.2)
-    assert result(0, 0.40, 0.30).score(cfg) == result(0, 0.40, 0.0).score(cfg) == 0.40
-    assert result(0, -0.8, 0.30, "lost").score(cfg) == -0.8
-    assert won(0, 0.70, 0.5).score(cfg) == 0.70 < won(0, 0.70, 0.49).score(cfg)
+    cfg = EvolveConfig(effort_cost=0.02)
+    assert result(0, 0.40, 3.0).score(cfg) == result(0, 0.40, 0.0).score(cfg) == 0.40
+    assert result(0, -0.8, 3.0, "lost").score(cfg) == -0.8
+    assert won(0, 0.70, 0.0).score(cfg) == 0.70 < won(0, 0.70, 0.1).score(cfg)
+
+
+def test_a_game_saves_the_bending_it_did_not_spend_and_the_time_it_did_not_take():
+    """The most a trace allows is 0.5 over its time after the release; a game spends its
+    mean |u - 0.5| over its own time after the release, so a quicker win saves more."""
+    trace = read_trace(ROOT / "traces" / "low.h5")
+    dt, after = trace.world.control_dt, trace.ticks - trace.release_tick
+    game = EpisodeResult(outcome="won", ticks=trace.release_tick + 300,
+                         release_tick=trace.release_tick, release_height=0.9,
+                         final_height=1.7, max_height=1.7, wave_activity=0.25)
+    assert bending_saved(trace, game) == pytest.approx(0.5 * after * dt - 0.25 * 300 * dt)
+    slower = dataclasses.replace(game, ticks=trace.release_tick + 600)
+    assert bending_saved(trace, slower) < bending_saved(trace, game)
+    unreleased = dataclasses.replace(game, release_tick=None)
+    assert bending_saved(trace, unreleased) == 0.0
 
 
 def test_a_win_can_be_scored_at_the_gaps_exit():
     """With win_height="exit", every win scores the exit's rise (the ball's centre is a tick
     of flight above it, more for a flick), so no game in play can outscore a win, however
     much it bent; other games keep their rise."""
-    flick = dataclasses.replace(won(1, 0.80, 0.25), exit_rise=0.76)
-    upright = dataclasses.replace(won(2, 0.77, 0.0), exit_rise=0.76)
+    flick = dataclasses.replace(won(1, 0.80, 1.0), exit_rise=0.76)
+    upright = dataclasses.replace(won(2, 0.77, 2.5), exit_rise=0.76)
     assert flick.score(EvolveConfig()) > upright.score(EvolveConfig())  # SPEC: the centre
-    exit = EvolveConfig(win_height="exit", effort_cost=0.1)
-    assert flick.score(exit) == pytest.approx(0.785) and upright.score(exit) == 0.81
+    exit = EvolveConfig(win_height="exit", effort_cost=0.02)
+    assert flick.score(exit) == pytest.approx(0.78) and upright.score(exit) == 0.81
     near_the_top = dataclasses.replace(result(3, 0.759), exit_rise=0.76)
-    bent_winner = dataclasses.replace(won(4, 0.77, 0.5), exit_rise=0.76)
+    bent_winner = dataclasses.replace(won(4, 0.77, 0.0), exit_rise=0.76)
     assert near_the_top.score(exit) == 0.759 < bent_winner.score(exit) == 0.76
     with pytest.raises(ValueError, match="win_height"):
         EvolveConfig(win_height="top")
 
 
-def won(index: int, rise: float, wave: float) -> Evaluation:
-    return result(index, rise, wave, "won")
+def won(index: int, rise: float, saved: float) -> Evaluation:
+    return result(index, rise, saved, "won")
 
 
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
@@ -462,8 +481,8 @@ def test_a_run_made_before_the_effort_cost_reads_back_with_none(
 
 def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
     """On the busy trace, where mutants win: a won best's stored score is its rise plus the
-    effort it saved, both as its replay measures them; the fitness stays the paper's; a
-    negative cost is one line."""
+    bending it saved, as its replay measures them; the fitness stays the paper's; a negative
+    cost is one line."""
     out, trace = tmp_path / "e.h5", ROOT / "traces" / "high.h5"
     run = runner.invoke(app, evolve_args(trace, out, "--evaluations", "4", "--workers", "1",
                                          "--effort-cost", "0.5"))
@@ -474,7 +493,9 @@ def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
     replayed = replay_evolved(out).summary
     assert replayed["fitness"] == state.parent_fitness
     assert replayed["wave_activity"] == state.history_wave_activity[-1]
-    assert state.parent_score == replayed["rise_m"] + 0.5 * (0.5 - replayed["wave_activity"])
+    chosen = evolved_replay(out)
+    saved = bending_saved(chosen.problem.trace, replay_evolved(out).result)
+    assert state.parent_score == replayed["rise_m"] + 0.5 * saved
     line = one_error_line(runner.invoke(app, evolve_args(trace, tmp_path / "x.h5",
                                                          "--evaluations", "2",
                                                          "--effort-cost", "-1")))

@@ -19,7 +19,7 @@ ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
 LOW_BUDGET = StopRule(evaluations=800)  # make all's BUDGET_low
 HIGH_BUDGET = StopRule(evaluations=1500)  # make all's BUDGET_high, with HIGH_CLIMBER
-CLIMBER = {"win_height": "exit", "effort_cost": 0.1}  # make all's CLIMBER, both experiments
+CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # make all's CLIMBER, both experiments
 HIGH_CLIMBER = EvolveConfig(resolution=0.01, **CLIMBER)
 LOW_CLIMBER = EvolveConfig(**CLIMBER)
 SEEDS = [0, 1, 2]
