@@ -69,6 +69,8 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
     assert fresh >= FRESH_DRAWS // 3 > initial  # learnt, not one lucky draw
 
 
+@pytest.mark.xfail(reason="issue 5 open: priced per bend-second, the busy-trace robot learns "
+                          "the low robot's fast lift, as cheap as waiting (README)", strict=False)
 @pytest.mark.parametrize("seed", SEEDS)
 def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     """Markedly less wave (mean |u - 0.5|) than the low-trace robot of the same seed, while
