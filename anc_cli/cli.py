@@ -217,9 +217,10 @@ def record(
             as_json, quiet)
 
 
-@app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 400 "
-             "--out artefacts/evolved-low.h5 ; anc evolve --trace traces/high.h5 --accepted 5000 "
-             "--workers 2 --resume --out artefacts/evolved-high.h5")
+@app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 800 "
+             "--win-height exit --effort-cost 0.02 --out artefacts/evolved-low.h5 (make all's "
+             "run) ; anc evolve --trace traces/high.h5 --accepted 5000 --workers 2 --resume "
+             "--out artefacts/evolved-high.h5")
 def evolve(
     trace: Annotated[Path, typer.Option("--trace", help="Human trace to evolve against.")],
     out: Annotated[Path, typer.Option("--out", help="Evolution artefact to write (and resume).")],
@@ -277,7 +278,8 @@ def evolve(
     """Evolve the controller's 192 genes against a trace -> artefacts/evolved-<name>.h5.
 
     A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
-    parent if its fitness (the ball's rise, m) is at least the parent's. Results depend only
+    parent if its score (the ball's rise, m; a win's, with --win-height exit, the gap's exit,
+    plus --effort-cost per bend-second it saved) is at least the parent's. Results depend only
     on --seed, never on --workers. Without --resume an existing --out is replaced.
     """
     stop = StopRule(accepted=accepted, evaluations=evaluations, minutes=minutes, target=target)

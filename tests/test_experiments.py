@@ -2,7 +2,8 @@
 
 Experiment 2: evolving on the passive (low) trace gives a robot that lifts the ball out, where
 the initial chromosome does not, for three seeds. Experiment 1: the robot evolved on the busy
-(high) trace waves less than the low-trace robot while the ball still rises.
+(high) trace waves markedly less than the low-trace robot of its seed while the ball still
+rises, for seeds 0 and 1; seed 2's learns the fast lift instead (xfail, strict).
 """
 
 from __future__ import annotations
@@ -69,9 +70,10 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
     assert fresh >= FRESH_DRAWS // 3 > initial  # learnt, not one lucky draw
 
 
-@pytest.mark.xfail(reason="issue 5 open: priced per bend-second, the busy-trace robot learns "
-                          "the low robot's fast lift, as cheap as waiting (README)", strict=False)
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.xfail(
+    reason="seed 2's busy-trace robot learns the low robot's fast lift (wave 0.254 against "
+           "0.252): it costs 0.64 bend-seconds, about what waiting for the human costs (README)",
+    strict=True))])
 def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     """Markedly less wave (mean |u - 0.5|) than the low-trace robot of the same seed, while
     the ball still rises, on the run's own noise and on fresh draws. (The share of ticks in
