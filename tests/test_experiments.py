@@ -87,4 +87,4 @@ def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
           f"{fresh['fresh_mean_rise_m']:.3f} m; {summary['accepted']} accepted")
     assert high_robot["won"] and high_robot["rise_m"] > 0.3
     assert high_robot["wave_activity"] <= 2 / 3 * low_robot["wave_activity"]
-    assert fresh["fresh_mean_rise_m"] > 0.0
+    assert fresh["fresh_mean_rise_m"] > 0.3
