@@ -35,6 +35,7 @@ from anc_cli.evolve import (
 )
 from anc_cli.genome import GeneLayout, initial_chromosome
 from anc_cli.traces import Trace, read_trace
+from anc_cli.world.game import WON
 
 
 @dataclass(frozen=True)
@@ -118,9 +119,9 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "compare": request.evolve.compare,
         "best_index": state.parent_index,
         "best_wave_activity": state.history_wave_activity[-1],
-        "won": state.history_outcome[-1] == "won",
+        "won": state.history_outcome[-1] == WON,
         "initial_fitness": state.history_fitness[0],
-        "initial_won": state.history_outcome[0] == "won",
+        "initial_won": state.history_outcome[0] == WON,
         "evaluations": state.evaluations,
         "accepted": state.accepted,
         "first_win_evaluation": _first_win(state),
@@ -135,7 +136,7 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
 
 def _first_win(state: ClimbState) -> int | None:
     for index, outcome in zip(state.history_evaluation, state.history_outcome, strict=True):
-        if outcome == "won":
+        if outcome == WON:
             return index
     return None
 

@@ -18,6 +18,7 @@ from anc_cli.evolve import Problem, evaluate_fresh, make_controller
 from anc_cli.experiment import evolved_replay
 from anc_cli.replay import TrajectoryRecorder, replay
 from anc_cli.traces import Trace, read_trace
+from anc_cli.world.game import WON
 
 
 @dataclass
@@ -43,7 +44,7 @@ def fresh_figures(problem: Problem, genes: np.ndarray, draws: int,
         results.append(evaluate_fresh(problem, genes, draw))
         if on_draw is not None:
             on_draw(draw + 1)
-    return {"fresh_draws": draws, "fresh_wins": sum(r.outcome == "won" for r in results),
+    return {"fresh_draws": draws, "fresh_wins": sum(r.outcome == WON for r in results),
             "fresh_mean_rise_m": float(np.mean([r.rise for r in results]))}
 
 

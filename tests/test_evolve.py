@@ -89,10 +89,11 @@ def make_climber(cfg: EvolveConfig, state: ClimbState, seed: int = 0) -> HillCli
     return HillClimber(cfg, state, seed, np.full(state.parent.size, cfg.mutation_size))
 
 
-def result(index: int, rise: float, saved: float = 0.0, outcome: str | None = None
-           ) -> Evaluation:
-    """An evaluation that rose ``rise`` m and did not spend ``saved`` bend-seconds."""
-    return Evaluation(index, max(rise, 0.0), outcome, 5, rise, wave_activity=0.5 - saved / 10,
+def result(index: int, rise: float, saved: float = 0.0, outcome: str | None = None,
+           wave: float = 0.0) -> Evaluation:
+    """An evaluation that rose ``rise`` m, bent ``wave`` on average and did not spend
+    ``saved`` bend-seconds."""
+    return Evaluation(index, max(rise, 0.0), outcome, 5, rise, wave_activity=wave,
                       bending_saved_s=saved)
 
 
@@ -169,12 +170,12 @@ def test_the_effort_cost_makes_a_straighter_winner_of_equal_rise_the_better_one(
     cfg = EvolveConfig(resolution=0.01, compare="stored", effort_cost=0.02)
     assert won(0, 0.70, 2.5).score(cfg) == pytest.approx(0.75)
     assert won(0, 0.70, 2.5).score(EvolveConfig(resolution=0.01)) == pytest.approx(0.70)
-    state = ClimbState.start(np.zeros(4), won(0, 0.70, 2.5), cfg)
+    state = ClimbState.start(np.zeros(4), won(0, 0.70, 2.5, wave=0.25), cfg)
     climber = make_climber(cfg, state)
-    assert not climber.tell(climber.ask(), [won(1, 0.70, 2.0)])  # saves less
-    assert climber.tell(climber.ask(), [won(2, 0.70, 4.0)])  # saves more: 0.78
-    assert not climber.tell(climber.ask(), [won(3, 0.73, 2.0)])  # 0.77 < 0.78
-    assert climber.tell(climber.ask(), [won(4, 0.76, 2.0)])  # 0.80
+    assert not climber.tell(climber.ask(), [won(1, 0.70, 2.0, wave=0.28)])  # saves less
+    assert climber.tell(climber.ask(), [won(2, 0.70, 4.0, wave=0.10)])  # saves more: 0.78
+    assert not climber.tell(climber.ask(), [won(3, 0.73, 2.0, wave=0.28)])  # 0.77 < 0.78
+    assert climber.tell(climber.ask(), [won(4, 0.76, 2.0, wave=0.30)])  # 0.80
     assert state.history_wave_activity == pytest.approx([0.25, 0.10, 0.30])
     assert state.history_fitness == [0.70, 0.70, 0.76]
     with pytest.raises(ValueError, match="effort_cost"):
@@ -221,8 +222,8 @@ def test_a_win_can_be_scored_at_the_gaps_exit():
         EvolveConfig(win_height="top")
 
 
-def won(index: int, rise: float, saved: float) -> Evaluation:
-    return result(index, rise, saved, "won")
+def won(index: int, rise: float, saved: float, wave: float = 0.0) -> Evaluation:
+    return result(index, rise, saved, "won", wave)
 
 
 def test_the_history_rebuilds_every_accepted_chromosome_exactly():
