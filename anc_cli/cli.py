@@ -32,7 +32,7 @@ from anc_cli.cli_render import (
     stage_progress,
 )
 from anc_cli.cli_view import play_trajectory, record_live
-from anc_cli.config import WorldConfig
+from anc_cli.config import ControllerConfig, WorldConfig
 from anc_cli.evolve import EvolveConfig, StopRule
 from anc_cli.experiment import EvolveRequest, evolve_experiment
 from anc_cli.live import player_robot
@@ -256,8 +256,8 @@ def evolve(
         "--mutation-size", help="A mutated wave gene changes by up to +- this.")]
     = EvolveConfig.mutation_size,
     w3_mutation_size: Annotated[float, typer.Option(
-        "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop) changes by up to "
-        "+- this.")]
+        "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop), or the "
+        "initiator gene, changes by up to +- this.")]
     = EvolveConfig.w3_mutation_size,
     win_height: Annotated[str, typer.Option(
         "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
@@ -268,6 +268,10 @@ def evolve(
         "(mean |u - 0.5| x s, of 0.5 over the trace): wins that bend less or sooner rank "
         "higher (0: the paper's fitness).")]
     = EvolveConfig.effort_cost,
+    initiator_gene: Annotated[bool, typer.Option(
+        "--initiator-gene", help="Also evolve the 5-flop's ball weight (presence -> state 3, "
+        "the wave's initiator) from its fixed value: 193 genes, an extension of SPEC's 192.")]
+    = False,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -293,6 +297,7 @@ def evolve(
                                                   w3_mutation_size=w3_mutation_size,
                                                   win_height=win_height,
                                                   effort_cost=effort_cost),
+                            controller=ControllerConfig(initiator_gene=initiator_gene),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)

@@ -91,6 +91,8 @@ class ControllerConfig:
     default_weight: float = 0.03  # constant-1 line -> 5-flop neuron 1 (the default mode)
     ball_weight: float = 0.2  # presence p -> 5-flop neuron 3 (the wave behaviour)
     position_gain: float = 0.3  # the 3-flop's drive is position_gain * (q @ W3)
+    initiator_gene: bool = False  # an extension: ball_weight is a 193rd gene, evolved from
+    # its value here (genome.py); SPEC's chromosome (False) has 192
 
     def __post_init__(self) -> None:
         if self.timing_period < 2 or self.flop_period < 2:

@@ -5,8 +5,9 @@ Per control tick, :meth:`NeuralController.act`:
 1. reads the 48 sensors s; the presence detector gives p = BP(s), the position predictor
    q = PP(s) (16);
 2. ticks the 5-flop with the constant-1 line on neuron 1 (``default_weight``) and p on neuron 3
-   (``ball_weight``); its latched state picks the behaviour: state 1 the default mode (every
-   u = 0.5, straight and safe), state 3 the wave, states 2, 4, 5 hold the current posture;
+   (``ball_weight``, or the chromosome's initiator gene if it has one); its latched state
+   picks the behaviour: state 1 the default mode (every u = 0.5, straight and safe), state 3
+   the wave, states 2, 4, 5 hold the current posture;
 3. ticks the 3-flop with drive ``position_gain * (q @ W3)``; its latched state is the command
    left / stop / right;
 4. at the end of each 3-flop cycle (every ``timing_period`` ticks), in state 3, steps the timing
@@ -28,7 +29,7 @@ import numpy as np
 
 from anc_cli.artefacts import InputRef, input_ref
 from anc_cli.config import ControllerConfig, WorldConfig
-from anc_cli.genome import GeneLayout
+from anc_cli.genome import INITIATOR, GeneLayout
 from anc_cli.nets import timing
 from anc_cli.nets.mlp import MLP, forward
 from anc_cli.nets.nflop import NFlop, NFlopConfig
@@ -91,11 +92,14 @@ class NeuralController:
     def __init__(self, brain: Brain, genes: np.ndarray, world_cfg: WorldConfig,
                  cfg: ControllerConfig, rng: np.random.Generator) -> None:
         n = world_cfg.n_joints
-        layout = GeneLayout.for_robot(n, brain.wave.sizes[1])
+        layout = GeneLayout.for_robot(n, brain.wave.sizes[1], cfg.initiator_gene)
         blocks = layout.unravel(genes)
+        ball_weight = (initiator_weight(blocks[INITIATOR]) if cfg.initiator_gene
+                       else cfg.ball_weight)
         self.brain, self.cfg, self.rng = brain, cfg, rng
         self.wave_net = MLP([blocks["wave_w0"], *brain.wave.weights[1:]], list(brain.wave.biases))
-        self.flop5 = NFlop(_flop(5, cfg.flop_period), _flop5_weights(cfg))
+        self.flop5 = NFlop(_flop(5, cfg.flop_period),
+                           _flop5_weights(cfg.default_weight, ball_weight))
         self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
         self.timing_state = np.eye(n)[0]
         self.wave = forward(self.wave_net, self.timing_state)  # changes only with the timing
@@ -130,9 +134,19 @@ def _flop(n: int, period: int) -> NFlopConfig:
     return NFlopConfig(n=n, period=period, high_ticks=max(1, period // 3))
 
 
-def _flop5_weights(cfg: ControllerConfig) -> np.ndarray:
+def initiator_weight(gene: np.ndarray) -> float:
+    """The 5-flop's ball weight coded by the initiator gene (shape (1, 1)): its magnitude.
+
+    SPEC §5 makes the weight from p positive. Read as a magnitude, a gene pushed past 0 is
+    reflected back (the usual way an evolution strategy keeps a gene in bounds) instead of
+    wandering among negative weights that all mean "never": at 0 the touching ball is left to
+    the default mode and its spontaneous cycles."""
+    return abs(float(gene[0, 0]))
+
+
+def _flop5_weights(default_weight: float, ball_weight: float) -> np.ndarray:
     """Inputs (constant 1, presence p) -> the 5 neurons."""
     weights = np.zeros((2, 5))
-    weights[0, DEFAULT] = cfg.default_weight
-    weights[1, WAVE] = cfg.ball_weight
+    weights[0, DEFAULT] = default_weight
+    weights[1, WAVE] = ball_weight
     return weights

@@ -122,7 +122,7 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
         elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
     except (KeyError, TypeError, ValueError) as err:
         raise ArtefactError(where, f"bad evolution metadata ({err})") from None
-    layout = GeneLayout.for_robot(world.n_joints)
+    layout = GeneLayout.for_robot(world.n_joints, initiator_gene=controller.initiator_gene)
     if state.parent.shape != (layout.size,):
         raise ArtefactError(where, f"best chromosome has {state.parent.size} genes, "
                                    f"the layout needs {layout.size}")

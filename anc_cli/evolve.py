@@ -40,7 +40,7 @@ import numpy as np
 from anc_cli.config import ControllerConfig
 from anc_cli.controller import Brain, NeuralController
 from anc_cli.episode import EpisodeResult
-from anc_cli.genome import GeneLayout
+from anc_cli.genome import INITIATOR, GeneLayout
 from anc_cli.replay import replay
 from anc_cli.traces import Trace
 from anc_cli.world.game import WON, exit_height
@@ -64,7 +64,7 @@ class EvolveConfig:
 
     mutation_rate: float = 0.10  # chance that a gene changes
     mutation_size: float = 0.10  # a wave gene's change is uniform in +- this
-    w3_mutation_size: float = 0.50  # a W3 gene's change is uniform in +- this (see widths)
+    w3_mutation_size: float = 0.50  # a W3 (or initiator) gene's change is uniform in +- this
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
@@ -102,8 +102,14 @@ class EvolveConfig:
         neuron noise: a W3 whose every row favours *right* by 1 wins on every noise draw tried,
         and the initial rows favour a command by up to 1 either way. A held ball is a plateau
         on which the contact row drifts blindly until its command flips; steps of +-0.1 took
-        thousands of mutants to cross it (README, "Where the experiments stand")."""
-        sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size}
+        thousands of mutants to cross it (README, "Where the experiments stand").
+
+        The initiator gene, if the layout has one, is also an n-flop's input weight against
+        its noise and takes W3's size. Its effect is a step: with the ball touching, state 3
+        wins every cycle above about 0.1 and almost none below 0, and it starts at 0.2, so
+        the wave genes' +-0.1 steps must cross a plateau before the share moves."""
+        sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size,
+                 INITIATOR: self.w3_mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
                                for block in layout.blocks])
 

@@ -67,13 +67,14 @@ def load_problem(trace_path: Path, weights_dir: Path, controller: ControllerConf
 
 
 def layout_of(problem: Problem) -> GeneLayout:
-    return GeneLayout.for_robot(problem.trace.world.n_joints, problem.brain.wave.sizes[1])
+    return GeneLayout.for_robot(problem.trace.world.n_joints, problem.brain.wave.sizes[1],
+                                problem.controller.initiator_gene)
 
 
 def initial_of(problem: Problem) -> np.ndarray:
     """The run's initial chromosome (SPEC §6), from its seed's "initial" stream."""
     return initial_chromosome(layout_of(problem), problem.brain.wave.weights[0],
-                              stream(problem.seed, "initial"))
+                              stream(problem.seed, "initial"), problem.controller.ball_weight)
 
 
 def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:

@@ -3,6 +3,11 @@ input-to-hidden weights (16 x 9), 192 genes for a 16-joint robot.
 
 Gene names say where each gene goes: ``w3[j,c]`` weights position output j into 3-flop neuron c
 (0 left, 1 stop, 2 right); ``wave_w0[p,h]`` weights timing position p into wave hidden unit h.
+
+An extension, off unless asked for (``ControllerConfig.initiator_gene``): a 193rd gene,
+``flop5_ball[0,0]``, the weight of the ball's presence p into the 5-flop's neuron 3, the one
+that starts the wave. Under SPEC's 192 genes that weight is fixed, and while the ball touches
+the body the share of cycles state 3 wins is the same for every chromosome.
 """
 
 from __future__ import annotations
@@ -10,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+INITIATOR = "flop5_ball"  # the optional block: presence p -> 5-flop neuron 3
 
 
 @dataclass(frozen=True)
@@ -31,8 +38,13 @@ class GeneLayout:
     blocks: tuple[Block, ...]
 
     @classmethod
-    def for_robot(cls, n_joints: int = 16, wave_hidden: int = 9) -> GeneLayout:
-        return cls((Block("w3", (n_joints, 3)), Block("wave_w0", (n_joints, wave_hidden))))
+    def for_robot(cls, n_joints: int = 16, wave_hidden: int = 9,
+                  initiator_gene: bool = False) -> GeneLayout:
+        """SPEC's layout; with ``initiator_gene`` the 5-flop's ball weight is appended."""
+        blocks = [Block("w3", (n_joints, 3)), Block("wave_w0", (n_joints, wave_hidden))]
+        if initiator_gene:
+            blocks.append(Block(INITIATOR, (1, 1)))
+        return cls(tuple(blocks))
 
     @property
     def size(self) -> int:
@@ -65,8 +77,18 @@ class GeneLayout:
                 "size": self.size}
 
 
-def initial_chromosome(layout: GeneLayout, wave_w0: np.ndarray,
-                       rng: np.random.Generator) -> np.ndarray:
-    """SPEC §6: W3 uniform in [-0.5, 0.5], the wave genes as pretrained."""
+    def has(self, name: str) -> bool:
+        return any(block.name == name for block in self.blocks)
+
+
+def initial_chromosome(layout: GeneLayout, wave_w0: np.ndarray, rng: np.random.Generator,
+                       ball_weight: float | None = None) -> np.ndarray:
+    """SPEC §6: W3 uniform in [-0.5, 0.5], the wave genes as pretrained; the initiator gene,
+    if the layout has one, at the fixed controller's ``ball_weight``."""
     w3 = layout.blocks[0]
-    return layout.ravel({"w3": rng.uniform(-0.5, 0.5, size=w3.shape), "wave_w0": wave_w0})
+    matrices = {"w3": rng.uniform(-0.5, 0.5, size=w3.shape), "wave_w0": wave_w0}
+    if layout.has(INITIATOR):
+        if ball_weight is None:
+            raise ValueError("a layout with the initiator gene needs its starting ball_weight")
+        matrices[INITIATOR] = np.full((1, 1), ball_weight)
+    return layout.ravel(matrices)

@@ -28,9 +28,13 @@ def initial(brain, seed=0):
                               np.random.default_rng(seed))
 
 
-def run(brain, world: World, seconds: float, seed: int = 0):
-    controller = NeuralController(brain, initial(brain), CFG, ControllerConfig(),
-                                  np.random.default_rng(seed))
+FIXED = ControllerConfig()  # SPEC's wiring: the 5-flop's ball weight is not a gene
+
+
+def run(brain, world: World, seconds: float, seed: int = 0, genes=None,
+        cfg: ControllerConfig = FIXED):
+    genes = initial(brain) if genes is None else genes
+    controller = NeuralController(brain, genes, CFG, cfg, np.random.default_rng(seed))
     ticks, tops = [], []
     for _ in range(int(seconds / CFG.control_dt)):
         world.step(controller.act(world))
@@ -83,9 +87,41 @@ def test_the_same_seed_gives_the_same_commands(brain):
     assert np.array_equal(runs[0], runs[1])
 
 
+def with_initiator(brain, ball_weight: float) -> np.ndarray:
+    return np.append(initial(brain), ball_weight)
+
+
+def test_the_initiator_gene_at_the_fixed_weight_is_the_fixed_controller(brain):
+    """193 genes, the last at +- ControllerConfig.ball_weight (the gene is the weight's
+    magnitude): the same robot to the bit."""
+    extended, weight = ControllerConfig(initiator_gene=True), ControllerConfig.ball_weight
+    runs = [run(brain, World(CFG, ball_start=default_ball_start(CFG)), 3.0, seed=4,
+                genes=genes, cfg=cfg)[0]
+            for genes, cfg in ((None, ControllerConfig()),
+                               (with_initiator(brain, weight), extended),
+                               (with_initiator(brain, -weight), extended))]
+    for other in runs[1:]:
+        assert np.array_equal([t.outputs for t in runs[0]], [t.outputs for t in other])
+        assert [t.behaviour for t in runs[0]] == [t.behaviour for t in other]
+
+
+def test_an_initiator_gene_at_zero_leaves_the_touching_ball_to_the_default_mode(brain):
+    """The 5-flop's ball weight evolved to 0: the touching ball no longer calls the wave, and
+    the default state wins most cycles as it does with no ball."""
+    touching = World(CFG, ball_start=default_ball_start(CFG))
+    ticks, tops = run(brain, touching, 20.0, genes=with_initiator(brain, 0.0),
+                      cfg=ControllerConfig(initiator_gene=True))
+    assert all(t.presence > 0.5 for t in ticks)
+    states = cycle_states(ticks)
+    assert np.mean(states == DEFAULT) > 0.5 and np.mean(states == WAVE) < 0.4
+
+
 def test_a_chromosome_of_the_wrong_length_is_refused(brain):
     with pytest.raises(ValueError, match="192 genes"):
         NeuralController(brain, np.zeros(100), CFG, ControllerConfig(),
+                         np.random.default_rng(0))
+    with pytest.raises(ValueError, match="193 genes"):
+        NeuralController(brain, initial(brain), CFG, ControllerConfig(initiator_gene=True),
                          np.random.default_rng(0))
 
 

@@ -515,3 +515,33 @@ def test_mutation_sizes_are_options_and_must_be_positive(runner, short_trace, tm
                                                          "--w3-mutation-size", "0")))
     assert "mutation sizes must be positive" in line
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_the_initiator_gene_is_evolved_stored_and_replayed(runner, short_trace, tmp_path):
+    """--initiator-gene: 193 genes, the last one (the 5-flop's ball weight) starting at the
+    fixed weight and mutated like a W3 gene; the history rebuilds, the replay measures the
+    stored fitness, and resuming without the option is refused."""
+    out = tmp_path / "e.h5"
+    result = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "30",
+                                            "--workers", "1", "--initiator-gene"))
+    assert result.exit_code == 0, result.output
+    record = read_evolution(out)
+    assert record.controller.initiator_gene and record.layout.size == 193
+    assert record.layout.names()[-1] == "flop5_ball[0,0]"
+    assert record.initial[-1] == record.controller.ball_weight
+    info = json.loads(runner.invoke(app, ["info", str(out), "--json"]).stdout)
+    assert info["datasets"]["best"]["shape"] == [193]
+    widths = record.evolve.widths(record.layout)
+    assert widths[-1] == record.evolve.w3_mutation_size
+    moved = [i for i in range(1, record.state.evaluations + 1)
+             if mutation(widths, record.evolve, record.seed, i)[-1] != 0.0]
+    assert moved, "no mutant of the run changed the initiator gene"
+    for accepted in (None, len(record.state.history_fitness) - 1):
+        args = ["replay", str(out), "--json"] + ([] if accepted is None else
+                                                 ["--accepted", str(accepted)])
+        replayed = json.loads(runner.invoke(app, args).stdout)
+        assert replayed["fitness"] == replayed["stored_fitness"]
+    before = out.read_bytes()
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, out, "--evaluations",
+                                                         "31", "--resume")))
+    assert "another controller config" in line and out.read_bytes() == before

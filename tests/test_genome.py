@@ -1,11 +1,12 @@
-"""The 192-gene layout: names, ravel/unravel, the initial chromosome."""
+"""The 192-gene layout (and the optional initiator gene): names, ravel/unravel, the initial
+chromosome."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from anc_cli.genome import GeneLayout, initial_chromosome
+from anc_cli.genome import INITIATOR, GeneLayout, initial_chromosome
 
 
 def test_the_layout_has_192_named_genes():
@@ -38,3 +39,21 @@ def test_initial_chromosome_follows_spec():
     blocks = layout.unravel(genes)
     assert np.all(np.abs(blocks["w3"]) <= 0.5) and blocks["w3"].std() > 0.2
     assert np.array_equal(blocks["wave_w0"], wave_w0)
+
+
+def test_the_initiator_gene_is_a_193rd_gene_at_the_end():
+    layout = GeneLayout.for_robot(initiator_gene=True)
+    assert layout.size == 193 and layout.names()[-1] == "flop5_ball[0,0]"
+    assert layout.has(INITIATOR) and not GeneLayout.for_robot().has(INITIATOR)
+    assert layout.to_dict()["size"] == 193
+
+
+def test_the_initiator_gene_starts_at_the_fixed_weight_and_changes_no_other_gene():
+    wave_w0 = np.random.default_rng(1).normal(size=(16, 9))
+    spec = initial_chromosome(GeneLayout.for_robot(), wave_w0, np.random.default_rng(2))
+    extended = initial_chromosome(GeneLayout.for_robot(initiator_gene=True), wave_w0,
+                                  np.random.default_rng(2), ball_weight=0.2)
+    assert np.array_equal(extended[:192], spec) and extended[192] == 0.2
+    with pytest.raises(ValueError, match="ball_weight"):
+        initial_chromosome(GeneLayout.for_robot(initiator_gene=True), wave_w0,
+                           np.random.default_rng(2))
