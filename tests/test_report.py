@@ -11,6 +11,8 @@ import pytest
 from PIL import Image
 
 from anc_cli.cli import app
+from anc_cli.config import ControllerConfig
+from anc_cli.evolution_artefact import read_evolution
 from anc_cli.pretrain import NETS
 from anc_cli.report.figures import FIGURES
 
@@ -115,3 +117,32 @@ def test_report_refuses_a_corrupt_artefact(runner, tmp_path):
 def test_report_refuses_a_missing_folder(runner, tmp_path):
     result = runner.invoke(app, ["report", str(tmp_path / "nope")])
     assert result.exit_code == 2 and "nope" in result.output
+
+
+def test_report_shows_an_evolved_initiator_and_does_not_judge_the_wiring_by_it(
+        runner, pipeline, tmp_path):
+    """A busy-trace run with --initiator-gene beside the low run: the table gives each run's
+    genes and 5-flop ball weight; the "ball calls the wave" finding shows the evolved robot's
+    share and judges the wiring on the low robot."""
+    folder = tmp_path / "both"
+    shutil.copytree(pipeline, folder)
+    trace = shutil.copy(ROOT / "traces" / "high.h5", tmp_path / "high.h5")
+    for args in (["evolve", "--trace", str(trace), "--weights-dir", str(folder),
+                  "--evaluations", "3", "--workers", "1", "--initiator-gene", "--out",
+                  str(folder / "evolved-high.h5"), "--quiet"],
+                 ["replay", str(folder / "evolved-high.h5"), "--out",
+                  str(folder / "replay-high.h5"), "--quiet"]):
+        result = runner.invoke(app, args)
+        assert result.exit_code == 0, result.output
+    best = read_evolution(folder / "evolved-high.h5").state.parent
+    summary = json.loads(runner.invoke(app, ["report", str(folder), "--out",
+                                             str(tmp_path / "r"), "--json"]).output)
+    rows = {row["trace"]: row for row in summary["experiments"]}
+    assert (rows["high"]["genes"], rows["low"]["genes"]) == (193, 192)
+    assert rows["high"]["ball_weight"] == abs(best[-1])
+    assert rows["low"]["ball_weight"] == ControllerConfig.ball_weight
+    calls = next(f for f in summary["findings"] if f["claim"].startswith("With the ball"))
+    assert "high" in calls["measured"] and "not judged" in calls["measured"]
+    fewer = next(f for f in summary["findings"] if "state 3, the wave" in f["claim"])
+    assert "evolved its 5-flop ball weight" in fewer["measured"]
+    assert "5-flop ball weight" in (tmp_path / "r" / "report.md").read_text()

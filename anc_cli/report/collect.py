@@ -16,8 +16,8 @@ import numpy as np
 from anc_cli import kinds
 from anc_cli.analysis import behaviour_figures
 from anc_cli.artefacts import Artefact, ArtefactError, read_artefact
-from anc_cli.config import WorldConfig, from_dict
-from anc_cli.controller import DEFAULT, MODULES, WAVE
+from anc_cli.config import ControllerConfig, WorldConfig, from_dict
+from anc_cli.controller import DEFAULT, MODULES, WAVE, initiator_weight
 
 EXPERIMENTS = {"high": "Experiment 1: high-activity human",
                "low": "Experiment 2: low-activity human"}
@@ -128,6 +128,15 @@ def lowest_top(replay: Replay, segment_length: float) -> float:
 def activity_totals(replay: Replay) -> dict[str, float]:
     """Each module's summed activity over the whole replay."""
     return {m: float(np.sum(replay.arrays[f"controller/activity/{m}"])) for m in MODULES}
+
+
+def run_ball_weight(run: Artefact) -> tuple[float, bool]:
+    """The best robot's 5-flop ball weight (presence p -> state 3) and whether the run evolved
+    it (the initiator gene, the chromosome's last) or kept the controller's fixed one."""
+    controller = run.config.get("controller", {})
+    if controller.get("initiator_gene", False):
+        return initiator_weight(np.asarray(run["best"])[-1:].reshape(1, 1)), True
+    return float(controller.get("ball_weight", ControllerConfig.ball_weight)), False
 
 
 def default_share_without_ball(replay: Replay) -> float:

@@ -15,6 +15,7 @@ from anc_cli.report.collect import (
     Collection,
     default_share_without_ball,
     lowest_top,
+    run_ball_weight,
     state_shares,
     wave_share_touching,
 )
@@ -44,7 +45,8 @@ def experiment_rows(found: Collection) -> list[dict[str, Any]]:
                        best_fitness=s.get("best_fitness"),
                        first_win_evaluation=s.get("first_win_evaluation"),
                        initial_won=s.get("initial_won"), seconds=s.get("seconds"),
-                       effort_cost=float(run.config.get("evolve", {}).get("effort_cost", 0.0)))
+                       effort_cost=float(run.config.get("evolve", {}).get("effort_cost", 0.0)),
+                       genes=int(run["best"].size), ball_weight=run_ball_weight(run)[0])
         replay = found.evolved_replay(trace)
         if replay is not None:
             f = replay.figures
@@ -67,10 +69,11 @@ def findings(found: Collection) -> list[Finding]:
     run_low = found.evolutions.get("low")
     idle = [r for t in found.experiments
             if (r := found.evolved_replay(t, with_ball=False)) is not None]
+    evolved = {t: run_ball_weight(run) for t, run in found.evolutions.items()}
     return [_lifts_out(low, run_low), _high_rises(high), _less_wave(low, high),
-            _fewer_wave_ticks(low, high),
+            _fewer_wave_ticks(low, high, evolved.get("high")),
             _default_mode(idle, [r for r in (low, high) if r is not None]),
-            _ball_starts_wave(low, high), _dark_energy(low, high)]
+            _ball_starts_wave(low, high, evolved), _dark_energy(low, high)]
 
 
 def _lifts_out(low, run_low) -> Finding:
@@ -113,10 +116,14 @@ def _less_wave(low, high) -> Finding:
                           "wave, mean |u - 0.5|", "wave_activity", low, high)
 
 
-def _fewer_wave_ticks(low, high) -> Finding:
+def _fewer_wave_ticks(low, high, high_initiator: tuple[float, bool] | None) -> Finding:
+    if high_initiator is not None and high_initiator[1]:
+        note = f"; the robot evolved its 5-flop ball weight to {high_initiator[0]:.2f}"
+    else:
+        note = ("; the 5-flop's wiring is fixed (no --initiator-gene) and the ball touches "
+                "the robot throughout")
     return _markedly_less("High-activity human: markedly fewer ticks in state 3, the wave",
-                          "wave_share", low, high, "; the 5-flop's wiring is fixed and the "
-                          "ball touches the robot throughout")
+                          "wave_share", low, high, note)
 
 
 def _default_mode(idle: list, played: list) -> Finding:
@@ -142,14 +149,27 @@ def _height(replay) -> float:
     return replay.world.n_joints * replay.world.segment_length
 
 
-def _ball_starts_wave(low, high) -> Finding:
+def _ball_starts_wave(low, high, initiators: dict[str, tuple[float, bool]]) -> Finding:
+    """Judged on the robots that kept the controller's ball weight, and on the low-trace one,
+    which needs the wave; a busy-trace robot that evolved its initiator is shown, not judged
+    (turning the call off is experiment 1's finding, not a fault of the wiring)."""
     claim = "With the ball touching, state 3 (the wave) wins most cycles"
     replays = [r for r in (low, high) if r is not None]
     if not replays:
         return Finding(claim, "no evolved replay", None)
-    shares = [wave_share_touching(r) for r in replays]
-    return Finding(claim, "state 3 share of ball-touching ticks: "
-                   + ", ".join(f"{s:.2f}" for s in shares), min(shares) > 0.5)
+    parts, judged = [], []
+    for r in replays:
+        weight, evolved = initiators.get(r.trace, (None, False))
+        share = wave_share_touching(r)
+        shown = f"{r.trace} {share:.2f}"
+        if evolved:
+            shown += f" (ball weight evolved to {weight:.2f}"
+            shown += ")" if r is low else ", not judged)"
+        parts.append(shown)
+        if r is low or not evolved:
+            judged.append(share)
+    return Finding(claim, "state 3 share of ball-touching ticks: " + ", ".join(parts),
+                   min(judged) > 0.5)
 
 
 def _dark_energy(low, high) -> Finding:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 COLUMNS = {"experiment": "experiment", "effort_cost": "price, m per bend-s",
+           "genes": "genes", "ball_weight": "5-flop ball weight",
            "evaluations": "evaluations", "accepted": "accepted",
            "best_fitness": "best fitness, m", "first_win_evaluation": "first win at",
            "outcome": "evolved robot", "fresh_wins": "wins, fresh noise", "rise_m": "rise, m",
