@@ -342,7 +342,8 @@ def replay(
                                          help="Frames per second of the GIF.")] = 20,
     draws: Annotated[int, typer.Option(
         "--draws", min=0, help="Also play the evolved robot on this many fresh noise draws "
-        "(summary: fresh_wins, fresh_mean_rise_m): learnt, or one lucky draw?")] = 0,
+        "(summary: fresh_wins, fresh_mean_rise_m, fresh_mean_wave_activity): learnt, or one "
+        "lucky draw?")] = 0,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:

@@ -38,14 +38,16 @@ class Played:
 
 def fresh_figures(problem: Problem, genes: np.ndarray, draws: int,
                   on_draw: Callable[[int], None] | None = None) -> dict[str, Any]:
-    """How a chromosome does on ``draws`` fresh noise draws: wins and mean rise (m)."""
+    """How a chromosome does on ``draws`` fresh noise draws: wins, mean rise (m) and mean wave
+    activity (each draw's mean |u - 0.5| from the release on)."""
     results = []
     for draw in range(draws):
         results.append(evaluate_fresh(problem, genes, draw))
         if on_draw is not None:
             on_draw(draw + 1)
     return {"fresh_draws": draws, "fresh_wins": sum(r.outcome == WON for r in results),
-            "fresh_mean_rise_m": float(np.mean([r.rise for r in results]))}
+            "fresh_mean_rise_m": float(np.mean([r.rise for r in results])),
+            "fresh_mean_wave_activity": float(np.mean([r.wave_activity for r in results]))}
 
 
 def replay_baseline(trace_path: Path, name: str, with_ball: bool = True) -> Played:

@@ -338,6 +338,7 @@ def test_fresh_noise_draws_are_their_own_and_reproducible(runner, short_trace, t
     chosen = evolved_replay(out)
     fresh = [evaluate_fresh(chosen.problem, chosen.genes, d) for d in range(3)]
     assert np.mean([r.rise for r in fresh]) == first["fresh_mean_rise_m"]
+    assert np.mean([r.wave_activity for r in fresh]) == first["fresh_mean_wave_activity"]
     own = {evaluate(chosen.problem, chosen.genes, i).rise for i in range(4)}
     assert not own & {r.rise for r in fresh}  # other noise than evaluations 0 .. 3
     for bad in (["--baseline", "wave", "--trace", str(short_trace)], [str(out), "--no-ball"]):
