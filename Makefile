@@ -18,17 +18,21 @@ WORKERS ?= 2
 DRAWS ?= 12  # fresh noise draws each evolved robot is also played on (learnt, or lucky?)
 # the experiments' budgets, in mutants. The low run goes on past its first win, which is often
 # a lucky draw, and its winners become reliable ones. On the high trace the human wins every
-# game the robot does not spoil, so the runs compare winners: heights to 1 cm (see README,
-# "Where the experiments stand")
+# game the robot does not spoil, so the runs compare winners: heights to 1 cm, and the parent
+# replayed beside each mutant, for a robot that rarely waves wins by luck a game in which it
+# did not wave at all (see README, "Where the experiments stand")
 BUDGET_low ?= --evaluations 800
-BUDGET_high ?= --evaluations 1500 --resolution 0.01
+BUDGET_high ?= --evaluations 1500 --resolution 0.01 --compare mean
 # how both experiments score a won game: at the gap's exit, plus 2 cm per bend-second (mean
 # |u - 0.5| x s) it did not spend. Without a price, a wave that does not spoil the lift drifts,
-# and the robot on the busy trace waves as much as the other (README)
-CLIMBER ?= --win-height exit --effort-cost 0.02
+# and the robot on the busy trace waves as much as the other. And what they evolve: SPEC's 192
+# genes plus the 5-flop's ball weight, without which the share of ticks in state 3 is the
+# same for every robot (README, "Where the experiments stand"). Drop --initiator-gene for
+# SPEC's chromosome
+CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
 PAPER_low := --evaluations 19000
-PAPER_high := --accepted 5000
+PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
 .PHONY: install test test-long all bench clean traces golden paper
 

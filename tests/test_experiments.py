@@ -1,9 +1,11 @@
 """The paper's experiments end to end (long: ``make test-long``; minutes on two cores).
 
-Experiment 2: evolving on the passive (low) trace gives a robot that lifts the ball out, where
-the initial chromosome does not, for three seeds. Experiment 1: the robot evolved on the busy
-(high) trace waves markedly less than the low-trace robot of its seed while the ball still
-rises, for seeds 0 and 1; seed 2's learns the fast lift instead (xfail, strict).
+With make all's climber and its 193 genes (SPEC's 192 and the initiator gene), for three
+seeds: experiment 2, evolving on the passive (low) trace gives a robot that lifts the ball out,
+where the initial chromosome does not; experiment 1, the robot evolved on the busy (high) trace
+waves markedly less than the low-trace robot of its seed, by mean |u - 0.5| and by its share
+of ticks in state 3, while the ball still rises. With SPEC's 192 genes (seed 0) the busy-trace
+robot still bends less, but the share of ticks in state 3 is the 5-flop's, the same for both.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from pathlib import Path
 
 import pytest
 
+from anc_cli.config import ControllerConfig
+from anc_cli.evolution_artefact import read_evolution
 from anc_cli.evolve import EvolveConfig, StopRule
 from anc_cli.experiment import EvolveRequest, evolve_experiment, evolved_replay
 from anc_cli.replaying import fresh_figures, replay_evolved
@@ -21,32 +25,45 @@ GOLDEN = ROOT / "tests" / "golden"
 LOW_BUDGET = StopRule(evaluations=800)  # make all's BUDGET_low
 HIGH_BUDGET = StopRule(evaluations=1500)  # make all's BUDGET_high, with HIGH_CLIMBER
 CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # make all's CLIMBER, both experiments
-HIGH_CLIMBER = EvolveConfig(resolution=0.01, **CLIMBER)
+# make all's BUDGET_high: heights to 1 cm, the parent replayed beside its mutants
+HIGH_CLIMBER = EvolveConfig(resolution=0.01, compare="mean", **CLIMBER)
 LOW_CLIMBER = EvolveConfig(**CLIMBER)
+MAKE_ALL = ControllerConfig(initiator_gene=True)  # make all's --initiator-gene
+# SPEC's 192 genes (the 5-flop's ball weight fixed), with the climber make all used before the
+# initiator gene: on both traces, mutants against the parent's stored score (the paper's rule)
+SPEC = ControllerConfig()
+SPEC_CLIMBERS = {"low": LOW_CLIMBER, "high": EvolveConfig(resolution=0.01, **CLIMBER)}
 SEEDS = [0, 1, 2]
 FRESH_DRAWS = 12  # make all's DRAWS
 
 pytestmark = pytest.mark.long
 
 
-def evolve(trace: str, seed: int, out: Path, stop: StopRule, climber: EvolveConfig) -> dict:
+def evolve(trace: str, seed: int, out: Path, stop: StopRule, climber: EvolveConfig,
+           controller: ControllerConfig) -> dict:
     request = EvolveRequest(trace=ROOT / "traces" / trace, weights_dir=GOLDEN, out=out,
-                            seed=seed, workers=2, stop=stop, evolve=climber)
+                            seed=seed, workers=2, stop=stop, evolve=climber,
+                            controller=controller)
     return evolve_experiment(request)
 
 
 @pytest.fixture(scope="module")
 def evolved(tmp_path_factory):
-    """``evolved(trace, seed)`` -> (artefact, summary) of make all's run, made once a module."""
+    """``evolved(trace, seed[, controller])`` -> (artefact, summary) of make all's run (or
+    of one with that controller config), made once a module."""
     folder, made = tmp_path_factory.mktemp("runs"), {}
 
-    def run(trace: str, seed: int) -> tuple[Path, dict]:
-        if (trace, seed) not in made:
-            out = folder / f"{trace}-{seed}.h5"
+    def run(trace: str, seed: int, controller: ControllerConfig = MAKE_ALL
+            ) -> tuple[Path, dict]:
+        key = trace, seed, controller.initiator_gene
+        if key not in made:
+            out = folder / f"{trace}-{seed}-{controller.initiator_gene}.h5"
             stop, climber = {"low": (LOW_BUDGET, LOW_CLIMBER),
                              "high": (HIGH_BUDGET, HIGH_CLIMBER)}[trace]
-            made[trace, seed] = out, evolve(f"{trace}.h5", seed, out, stop, climber)
-        return made[trace, seed]
+            if not controller.initiator_gene:
+                climber = SPEC_CLIMBERS[trace]
+            made[key] = out, evolve(f"{trace}.h5", seed, out, stop, climber, controller)
+        return made[key]
     return run
 
 
@@ -71,20 +88,43 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
 
 
 @pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.xfail(
-    reason="seed 2's busy-trace robot learns the low robot's fast lift (wave 0.254 against "
-           "0.252): it costs 0.64 bend-seconds, about what waiting for the human costs (README)",
-    strict=True))])
+    reason="seed 2's busy-trace robot keeps its initiator on and learns the low robot's fast "
+           "lift (wave 0.257, state 3 in every cycle), as it did with SPEC's 192 genes "
+           "(README)", strict=True))])
 def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
-    """Markedly less wave (mean |u - 0.5|) than the low-trace robot of the same seed, while
-    the ball still rises, on the run's own noise and on fresh draws. (The share of ticks in
-    state 3 is 1.0 for both by the 5-flop's fixed wiring: README.)"""
+    """Markedly less wave, by mean |u - 0.5| and by the share of ticks in state 3, than the
+    low-trace robot of the same seed, while the ball still rises, on the run's own noise and
+    on fresh draws."""
     (low, _), (high, summary) = evolved("low", seed), evolved("high", seed)
     low_robot, high_robot = replay_evolved(low).summary, replay_evolved(high).summary
-    fresh = wins_on_fresh_noise(high)
+    fresh, low_fresh = wins_on_fresh_noise(high), wins_on_fresh_noise(low)
+    weights = [abs(read_evolution(run).state.parent[-1]) for run in (low, high)]
     print(f"seed {seed}: wave {high_robot['wave_activity']:.3f} against "
-          f"{low_robot['wave_activity']:.3f}; rise {high_robot['rise_m']:.3f} m; fresh draws: "
+          f"{low_robot['wave_activity']:.3f}, state-3 share {high_robot['wave_share']:.3f} "
+          f"against {low_robot['wave_share']:.3f} (5-flop ball weights {weights[1]:.3f} and "
+          f"{weights[0]:.3f}); rise {high_robot['rise_m']:.3f} m; fresh draws: "
           f"{fresh['fresh_wins']} of {FRESH_DRAWS} won, mean rise "
-          f"{fresh['fresh_mean_rise_m']:.3f} m; {summary['accepted']} accepted")
+          f"{fresh['fresh_mean_rise_m']:.3f} m, wave {fresh['fresh_mean_wave_activity']:.3f} "
+          f"against {low_fresh['fresh_mean_wave_activity']:.3f}; {summary['accepted']} "
+          "accepted")
     assert high_robot["won"] and high_robot["rise_m"] > 0.3
     assert high_robot["wave_activity"] <= 2 / 3 * low_robot["wave_activity"]
+    assert high_robot["wave_share"] <= 2 / 3 * low_robot["wave_share"]
     assert fresh["fresh_mean_rise_m"] > 0.3
+    assert fresh["fresh_mean_wave_activity"] <= 2 / 3 * low_fresh["fresh_mean_wave_activity"]
+
+
+def test_with_specs_192_genes_only_the_bending_differs(evolved):
+    """SPEC's chromosome and the paper's stored rule, seed 0: the busy-trace robot bends
+    markedly less (it parks its bump beyond its top), but with the 5-flop's ball weight fixed
+    the touching ball calls state 3 in every cycle for both robots, so the share of ticks in
+    state 3 cannot differ."""
+    (low, _), (high, _) = evolved("low", 0, SPEC), evolved("high", 0, SPEC)
+    low_robot, high_robot = replay_evolved(low).summary, replay_evolved(high).summary
+    print(f"SPEC, seed 0: wave {high_robot['wave_activity']:.3f} against "
+          f"{low_robot['wave_activity']:.3f}, state-3 share {high_robot['wave_share']:.3f} "
+          f"against {low_robot['wave_share']:.3f}")
+    assert low_robot["won"] and high_robot["won"]
+    assert read_evolution(high).layout.size == 192
+    assert high_robot["wave_activity"] <= 2 / 3 * low_robot["wave_activity"]
+    assert min(low_robot["wave_share"], high_robot["wave_share"]) > 0.9
