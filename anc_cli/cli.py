@@ -218,9 +218,10 @@ def record(
 
 
 @app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 800 "
-             "--win-height exit --effort-cost 0.02 --out artefacts/evolved-low.h5 (make all's "
-             "run) ; anc evolve --trace traces/high.h5 --accepted 5000 --workers 2 --resume "
-             "--out artefacts/evolved-high.h5")
+             "--win-height exit --effort-cost 0.02 --initiator-gene --out "
+             "artefacts/evolved-low.h5 (make all's run) ; anc evolve --trace traces/high.h5 "
+             "--accepted 5000 --workers 2 --resume --out artefacts/evolved-high.h5 (SPEC's 192 "
+             "genes, the paper's rule)")
 def evolve(
     trace: Annotated[Path, typer.Option("--trace", help="Human trace to evolve against.")],
     out: Annotated[Path, typer.Option("--out", help="Evolution artefact to write (and resume).")],
@@ -279,7 +280,8 @@ def evolve(
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Evolve the controller's 192 genes against a trace -> artefacts/evolved-<name>.h5.
+    """Evolve the controller's 192 genes (193 with --initiator-gene) against a trace ->
+    artefacts/evolved-<name>.h5.
 
     A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
     parent if its score (the ball's rise, m; a win's, with --win-height exit, the gap's exit,

@@ -1,4 +1,5 @@
-"""Mutation-selection hill climbing on the 192 genes (SPEC §6, paper sections 7-8).
+"""Mutation-selection hill climbing on the 192 genes (193 with the initiator gene; SPEC §6, paper
+sections 7-8).
 
 The climber speaks ask/tell: :meth:`HillClimber.ask` gives the next generation's λ mutants of
 the parent, :meth:`HillClimber.tell` takes their results and keeps the best one if it scores at

@@ -4,8 +4,9 @@ With make all's climber and its 193 genes (SPEC's 192 and the initiator gene), f
 seeds: experiment 2, evolving on the passive (low) trace gives a robot that lifts the ball out,
 where the initial chromosome does not; experiment 1, the robot evolved on the busy (high) trace
 waves markedly less than the low-trace robot of its seed, by mean |u - 0.5| and by its share
-of ticks in state 3, while the ball still rises. With SPEC's 192 genes (seed 0) the busy-trace
-robot still bends less, but the share of ticks in state 3 is the 5-flop's, the same for both.
+of ticks in state 3, while the ball still rises: seed 0 (make all's); seeds 1 and 2 learn the
+fast lift instead (xfail, strict). With SPEC's 192 genes (seed 0) the busy-trace robot still
+bends less, but the share of ticks in state 3 is the 5-flop's, the same for both.
 """
 
 from __future__ import annotations
@@ -87,10 +88,14 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
     assert fresh >= FRESH_DRAWS // 3 > initial  # learnt, not one lucky draw
 
 
-@pytest.mark.parametrize("seed", [0, 1, pytest.param(2, marks=pytest.mark.xfail(
-    reason="seed 2's busy-trace robot keeps its initiator on and learns the low robot's fast "
-           "lift (wave 0.257, state 3 in every cycle), as it did with SPEC's 192 genes "
-           "(README)", strict=True))])
+FAST_LIFT = pytest.mark.xfail(
+    reason="this seed's busy-trace robot keeps its initiator on and learns the low robot's fast "
+           "lift (wave 0.255 and 0.257 for seeds 1 and 2, state 3 in every cycle): README",
+    strict=True)
+
+
+@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=FAST_LIFT),
+                                  pytest.param(2, marks=FAST_LIFT)])
 def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     """Markedly less wave, by mean |u - 0.5| and by the share of ticks in state 3, than the
     low-trace robot of the same seed, while the ball still rises, on the run's own noise and

@@ -118,7 +118,7 @@ def _less_wave(low, high) -> Finding:
 
 def _fewer_wave_ticks(low, high, high_initiator: tuple[float, bool] | None) -> Finding:
     if high_initiator is not None and high_initiator[1]:
-        note = f"; the robot evolved its 5-flop ball weight to {high_initiator[0]:.2f}"
+        note = f"; the robot evolved its 5-flop ball weight to {high_initiator[0]:.3f}"
     else:
         note = ("; the 5-flop's wiring is fixed (no --initiator-gene) and the ball touches "
                 "the robot throughout")
@@ -163,7 +163,7 @@ def _ball_starts_wave(low, high, initiators: dict[str, tuple[float, bool]]) -> F
         share = wave_share_touching(r)
         shown = f"{r.trace} {share:.2f}"
         if evolved:
-            shown += f" (ball weight evolved to {weight:.2f}"
+            shown += f" (ball weight evolved to {weight:.3f}"
             shown += ")" if r is low else ", not judged)"
         parts.append(shown)
         if r is low or not evolved:
