@@ -107,8 +107,9 @@ class EvolveConfig:
 
         The initiator gene, if the layout has one, is also an n-flop's input weight against
         its noise and takes W3's size. Its effect is a step: with the ball touching, state 3
-        wins every cycle above about 0.1 and almost none below 0, and it starts at 0.2, so
-        the wave genes' +-0.1 steps must cross a plateau before the share moves."""
+        wins every cycle above a weight of about 0.1 and 6 % of them at 0 (the default mode's
+        spontaneous share), and it starts at 0.2, so steps of +-0.1 must cross a plateau
+        before the share moves."""
         sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size,
                  INITIATOR: self.w3_mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
