@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from anc_cli.config import ControllerConfig
+from anc_cli.controller import initiator_weight
 from anc_cli.evolution_artefact import read_evolution
 from anc_cli.evolve import EvolveConfig, StopRule
 from anc_cli.experiment import EvolveRequest, evolve_experiment, evolved_replay
@@ -103,7 +104,8 @@ def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     (low, _), (high, summary) = evolved("low", seed), evolved("high", seed)
     low_robot, high_robot = replay_evolved(low).summary, replay_evolved(high).summary
     fresh, low_fresh = wins_on_fresh_noise(high), wins_on_fresh_noise(low)
-    weights = [abs(read_evolution(run).state.parent[-1]) for run in (low, high)]
+    weights = [initiator_weight(read_evolution(run).state.parent[-1:].reshape(1, 1))
+               for run in (low, high)]
     print(f"seed {seed}: wave {high_robot['wave_activity']:.3f} against "
           f"{low_robot['wave_activity']:.3f}, state-3 share {high_robot['wave_share']:.3f} "
           f"against {low_robot['wave_share']:.3f} (5-flop ball weights {weights[1]:.3f} and "

@@ -146,3 +146,9 @@ def test_report_shows_an_evolved_initiator_and_does_not_judge_the_wiring_by_it(
     fewer = next(f for f in summary["findings"] if "state 3, the wave" in f["claim"])
     assert "evolved its 5-flop ball weight" in fewer["measured"]
     assert "5-flop ball weight" in (tmp_path / "r" / "report.md").read_text()
+    for name in ("evolved-low.h5", "replay-low.h5", "replay-low-noball.h5"):
+        (folder / name).unlink()
+    alone = json.loads(runner.invoke(app, ["report", str(folder), "--out",
+                                           str(tmp_path / "r2"), "--json"]).output)
+    calls = next(f for f in alone["findings"] if f["claim"].startswith("With the ball"))
+    assert calls["holds"] is None and "not judged" in calls["measured"]

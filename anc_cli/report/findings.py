@@ -168,8 +168,8 @@ def _ball_starts_wave(low, high, initiators: dict[str, tuple[float, bool]]) -> F
         parts.append(shown)
         if r is low or not evolved:
             judged.append(share)
-    return Finding(claim, "state 3 share of ball-touching ticks: " + ", ".join(parts),
-                   min(judged) > 0.5)
+    text = "state 3 share of ball-touching ticks: " + ", ".join(parts)
+    return Finding(claim, text, min(judged) > 0.5 if judged else None)
 
 
 def _dark_energy(low, high) -> Finding:
