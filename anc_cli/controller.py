@@ -134,14 +134,15 @@ def _flop(n: int, period: int) -> NFlopConfig:
     return NFlopConfig(n=n, period=period, high_ticks=max(1, period // 3))
 
 
-def initiator_weight(gene: np.ndarray) -> float:
-    """The 5-flop's ball weight coded by the initiator gene (shape (1, 1)): its magnitude.
+def initiator_weight(gene: np.ndarray | float) -> float:
+    """The 5-flop's ball weight coded by the initiator gene (one value: the (1, 1) block, or a
+    193-gene chromosome's last gene): its magnitude.
 
     SPEC §5 makes the weight from p positive. Read as a magnitude, a gene pushed past 0 is
     reflected back (the usual way an evolution strategy keeps a gene in bounds) instead of
     wandering among negative weights that all mean "never": at 0 the touching ball is left to
     the default mode and its spontaneous cycles."""
-    return abs(float(gene[0, 0]))
+    return abs(float(np.asarray(gene).item()))
 
 
 def _flop5_weights(default_weight: float, ball_weight: float) -> np.ndarray:

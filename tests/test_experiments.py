@@ -104,8 +104,7 @@ def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     (low, _), (high, summary) = evolved("low", seed), evolved("high", seed)
     low_robot, high_robot = replay_evolved(low).summary, replay_evolved(high).summary
     fresh, low_fresh = wins_on_fresh_noise(high), wins_on_fresh_noise(low)
-    weights = [initiator_weight(read_evolution(run).state.parent[-1:].reshape(1, 1))
-               for run in (low, high)]
+    weights = [initiator_weight(read_evolution(run).state.parent[-1]) for run in (low, high)]
     print(f"seed {seed}: wave {high_robot['wave_activity']:.3f} against "
           f"{low_robot['wave_activity']:.3f}, state-3 share {high_robot['wave_share']:.3f} "
           f"against {low_robot['wave_share']:.3f} (5-flop ball weights {weights[1]:.3f} and "

@@ -135,7 +135,7 @@ def run_ball_weight(run: Artefact) -> tuple[float, bool]:
     it (the initiator gene, the chromosome's last) or kept the controller's fixed one."""
     controller = run.config.get("controller", {})
     if controller.get("initiator_gene", False):
-        return initiator_weight(np.asarray(run["best"])[-1:].reshape(1, 1)), True
+        return initiator_weight(run["best"][-1]), True
     return float(controller.get("ball_weight", ControllerConfig.ball_weight)), False
 
 

@@ -27,10 +27,10 @@ def outcome(ball_y: float, robot_top: float, cfg: WorldConfig) -> str | None:
 
 def exit_height(cfg: WorldConfig) -> float:
     """The gap's exit, m: a ball centred above it is out of the straight robot's reach (its
-    top, n_joints * segment_length, plus the radius). No game still in play has its ball's
+    top, ``robot_height``, plus the radius). No game still in play has its ball's
     centre above it; a won one has, by up to one tick of flight (the game is judged once a
     tick)."""
-    return cfg.n_joints * cfg.segment_length + cfg.ball_radius
+    return cfg.robot_height + cfg.ball_radius
 
 
 def fitness(release_height: float, final_height: float) -> float:
