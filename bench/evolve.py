@@ -16,18 +16,12 @@ import time
 from pathlib import Path
 
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve import (
-    ClimbState,
-    Evaluator,
-    EvolveConfig,
-    HillClimber,
-    Problem,
-    StopRule,
-    evaluate,
-    run,
-)
-from anc_cli.experiment import initial_of, layout_of, load_problem
-from anc_cli.world.world import World
+from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.driver import Evaluator, run
+from anc_cli.evolve.fitness import Problem, evaluate
+from anc_cli.sim.world import World
+from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 
 ROOT = Path(__file__).parent.parent
 EVALUATIONS = 12

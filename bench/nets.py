@@ -12,10 +12,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from anc_cli.brain.mlp import forward, init_mlp
+from anc_cli.brain.nflop import NFlop, NFlopConfig
 from anc_cli.config import WorldConfig
-from anc_cli.nets.mlp import forward, init_mlp
-from anc_cli.nets.nflop import NFlop, NFlopConfig
-from anc_cli.world.world import World
+from anc_cli.sim.world import World
 
 CALLS = 3000
 

@@ -12,11 +12,11 @@ import time
 
 import numpy as np
 
-from anc_cli.baselines import Wave
-from anc_cli.bots import record_bot
 from anc_cli.config import WorldConfig
-from anc_cli.traces import TracePlayer
-from anc_cli.world.world import World
+from anc_cli.sim.baselines import Wave
+from anc_cli.sim.bots import record_bot
+from anc_cli.sim.trace import TracePlayer
+from anc_cli.sim.world import World
 
 TICKS = 1200
 

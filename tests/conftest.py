@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from anc_cli import kinds  # noqa: F401  (registers the kinds)
-from anc_cli.artefacts import write_artefact
-from anc_cli.traces import read_trace, write_trace
+from anc_cli.store.format import write_artefact
+from anc_cli.store.trace import read_trace, write_trace
 
 ROOT = Path(__file__).parent.parent
 

@@ -10,10 +10,12 @@ import tempfile
 from pathlib import Path
 
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve import make_controller
-from anc_cli.experiment import initial_of, load_problem
-from anc_cli.replay import TrajectoryRecorder, replay, write_trajectory
-from anc_cli.traces import read_trace, write_trace
+from anc_cli.evolve.fitness import make_controller
+from anc_cli.sim.episode import play_trace
+from anc_cli.stages.evolve import initial_of, load_problem
+from anc_cli.stages.replay import TrajectoryRecorder
+from anc_cli.store.trace import read_trace, write_trace
+from anc_cli.store.trajectory import write_trajectory
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
@@ -27,14 +29,14 @@ def record(folder: Path):
     path = write_trace(folder / "low-240.h5", cut, seed=1)
     problem, _ = load_problem(path, GOLDEN, ControllerConfig(), seed=0)
     recorder = TrajectoryRecorder(controller := make_controller(problem, initial_of(problem), 0))
-    result = replay(problem.trace, controller, recorder)
+    result = play_trace(problem.trace, controller, recorder)
     return recorder, result, problem.trace
 
 
 def main(out: Path = GOLDEN / "trajectory.h5") -> None:
     with tempfile.TemporaryDirectory() as folder:
         recorder, result, trace = record(Path(folder))
-        write_trajectory(out, recorder, result, trace, "anc", seed=0, inputs=[])
+        write_trajectory(out, recorder.arrays(), result, trace, "anc", seed=0, inputs=[])
     print(f"wrote {out}: {result.summary()}")
 
 

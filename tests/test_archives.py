@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anc_cli.artefacts import read_artefact
 from anc_cli.cli import app
-from anc_cli.evolution_artefact import read_evolution
-from anc_cli.pretrain import read_weights
-from anc_cli.traces import read_trace
+from anc_cli.store.evolution import read_evolution
+from anc_cli.store.format import read_artefact
+from anc_cli.store.trace import read_trace
+from anc_cli.store.weights import read_weights
 
 ARCHIVES = Path(__file__).parent / "data" / "archives"
 RELEASES = sorted(p for p in ARCHIVES.iterdir() if p.is_dir())

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from anc_cli import __version__
-from anc_cli.artefacts import (
+from anc_cli.store.format import (
     ArtefactError,
     KindSpec,
     check_inputs,

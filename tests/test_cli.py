@@ -59,7 +59,7 @@ def test_info_json_has_the_documented_keys(runner, make_artefact, kind):
 
 def test_info_human_readable(runner, make_artefact):
     trace = make_artefact("trace")
-    from anc_cli.artefacts import input_ref
+    from anc_cli.store.format import input_ref
 
     path = make_artefact("evolution", inputs=[input_ref(trace)])
     result = runner.invoke(app, ["info", str(path)])

@@ -7,12 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from anc_cli.brain.controller import DEFAULT, INTRINSIC, MODULES, WAVE, NeuralController
+from anc_cli.brain.genome import GeneLayout, initial_chromosome
 from anc_cli.config import ControllerConfig, WorldConfig
-from anc_cli.controller import DEFAULT, INTRINSIC, MODULES, WAVE, NeuralController, load_brain
-from anc_cli.evolve import evaluate_fresh
-from anc_cli.experiment import initial_of, layout_of, load_problem
-from anc_cli.genome import GeneLayout, initial_chromosome
-from anc_cli.world.world import World, default_ball_start
+from anc_cli.evolve.fitness import evaluate_fresh
+from anc_cli.sim.world import World, default_ball_start
+from anc_cli.stages.evolve import initial_of, layout_of, load_problem
+from anc_cli.store.weights import load_brain
 
 GOLDEN = Path(__file__).parent / "golden"
 CFG = WorldConfig()

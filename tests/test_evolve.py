@@ -15,30 +15,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anc_cli.artefacts import read_artefact, write_artefact
+from anc_cli.brain.genome import GeneLayout
 from anc_cli.cli import app
 from anc_cli.config import WorldConfig
-from anc_cli.episode import EpisodeResult
-from anc_cli.evolution_artefact import read_evolution
-from anc_cli.evolve import (
+from anc_cli.evolve.climber import (
     Candidate,
     ClimbState,
-    Evaluation,
-    EvolveConfig,
     HillClimber,
     StopRule,
-    bending_saved,
     chromosome_at,
-    evaluate,
-    evaluate_fresh,
     mutation,
     noise_index,
-    stream,
 )
-from anc_cli.experiment import evolved_replay
-from anc_cli.genome import GeneLayout
-from anc_cli.replaying import replay_evolved
-from anc_cli.traces import read_trace, write_trace
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.fitness import Evaluation, bending_saved, evaluate, evaluate_fresh
+from anc_cli.seeding import run_stream
+from anc_cli.sim.episode import EpisodeResult
+from anc_cli.stages.replay import evolved_robot, replay_evolved
+from anc_cli.store.evolution import read_evolution
+from anc_cli.store.format import read_artefact, write_artefact
+from anc_cli.store.trace import read_trace, write_trace
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
@@ -79,7 +75,7 @@ def test_one_mutation_size_for_all_genes_draws_what_a_scalar_size_draws():
     cfg = EvolveConfig(w3_mutation_size=0.1)
     widths = cfg.widths(GeneLayout.for_robot())
     assert np.all(widths == 0.1)
-    rng = stream(3, "mutation", 7)
+    rng = run_stream(3, "mutation", 7)
     changed = rng.random(192) < cfg.mutation_rate
     scalar = np.where(changed, rng.uniform(-0.1, 0.1, 192), 0.0)
     assert np.array_equal(mutation(widths, cfg, 3, 7), scalar)
@@ -335,7 +331,7 @@ def test_fresh_noise_draws_are_their_own_and_reproducible(runner, short_trace, t
     assert first["fresh_draws"] == 3 and 0 <= first["fresh_wins"] <= 3
     assert json.loads(runner.invoke(app, args).stdout) == first
     assert read_artefact(trajectory).summary["fresh_mean_rise_m"] == first["fresh_mean_rise_m"]
-    chosen = evolved_replay(out)
+    chosen = evolved_robot(out)
     fresh = [evaluate_fresh(chosen.problem, chosen.genes, d) for d in range(3)]
     assert np.mean([r.rise for r in fresh]) == first["fresh_mean_rise_m"]
     assert np.mean([r.wave_activity for r in fresh]) == first["fresh_mean_wave_activity"]
@@ -495,7 +491,7 @@ def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
     replayed = replay_evolved(out).summary
     assert replayed["fitness"] == state.parent_fitness
     assert replayed["wave_activity"] == state.history_wave_activity[-1]
-    chosen = evolved_replay(out)
+    chosen = evolved_robot(out)
     saved = bending_saved(chosen.problem.trace, replay_evolved(out).result)
     assert state.parent_score == replayed["rise_m"] + 0.5 * saved
     line = one_error_line(runner.invoke(app, evolve_args(trace, tmp_path / "x.h5",

@@ -15,12 +15,13 @@ from pathlib import Path
 
 import pytest
 
+from anc_cli.brain.controller import initiator_weight
 from anc_cli.config import ControllerConfig
-from anc_cli.controller import initiator_weight
-from anc_cli.evolution_artefact import read_evolution
-from anc_cli.evolve import EvolveConfig, StopRule
-from anc_cli.experiment import EvolveRequest, evolve_experiment, evolved_replay
-from anc_cli.replaying import fresh_figures, replay_evolved
+from anc_cli.evolve.climber import StopRule
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
+from anc_cli.stages.replay import evolved_robot, fresh_figures, replay_evolved
+from anc_cli.store.evolution import read_evolution
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
@@ -71,7 +72,7 @@ def evolved(tmp_path_factory):
 
 def wins_on_fresh_noise(artefact: Path, accepted: int | None = None) -> dict:
     """The best (or the accepted-th) chromosome on the fresh draws the report shows."""
-    chosen = evolved_replay(artefact, accepted=accepted)
+    chosen = evolved_robot(artefact, accepted=accepted)
     return fresh_figures(chosen.problem, chosen.genes, FRESH_DRAWS)
 
 

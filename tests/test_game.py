@@ -6,19 +6,20 @@ from pathlib import Path
 
 import pytest
 
-from anc_cli.baselines import make_baseline
-from anc_cli.bots import record_bot
 from anc_cli.config import WorldConfig
-from anc_cli.replay import TrajectoryRecorder, replay
-from anc_cli.traces import read_trace
-from anc_cli.world import game
+from anc_cli.sim import game
+from anc_cli.sim.baselines import make_baseline
+from anc_cli.sim.bots import record_bot
+from anc_cli.sim.episode import play_trace
+from anc_cli.stages.replay import TrajectoryRecorder
+from anc_cli.store.trace import read_trace
 
 TRACES = Path(__file__).resolve().parents[1] / "traces"
 CFG = WorldConfig()
 
 
 def outcomes(trace):
-    return {name: replay(trace, make_baseline(name, trace.world))
+    return {name: play_trace(trace, make_baseline(name, trace.world))
             for name in ("straight", "wave")}
 
 
@@ -75,10 +76,10 @@ def test_a_won_ball_is_above_the_gaps_exit_by_at_most_a_tick_of_flight():
     reaches the exit."""
     trace = read_trace(TRACES / "high.h5")
     recorder = TrajectoryRecorder()
-    won = replay(trace, make_baseline("straight", trace.world), recorder)
+    won = play_trace(trace, make_baseline("straight", trace.world), recorder)
     cfg, exit_at = trace.world, game.exit_height(trace.world)
     assert won.won and exit_at == pytest.approx(1.7)
     climb = recorder.arrays()["ball/velocity"][-1][1] * cfg.control_dt
     assert -1e-3 < won.final_height - exit_at <= climb
-    held = replay(read_trace(TRACES / "low.h5"), make_baseline("straight", cfg))
+    held = play_trace(read_trace(TRACES / "low.h5"), make_baseline("straight", cfg))
     assert held.outcome is None and held.max_height < exit_at

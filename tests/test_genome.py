@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from anc_cli.genome import INITIATOR, GeneLayout, initial_chromosome
+from anc_cli.brain.genome import INITIATOR, GeneLayout, initial_chromosome
 
 
 def test_the_layout_has_192_named_genes():

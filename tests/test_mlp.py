@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from anc_cli.nets.mlp import (
+from anc_cli.brain.mlp import (
     MLP,
     TrainConfig,
     forward,

@@ -5,19 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from anc_cli.brain import position, presence, timing
+from anc_cli.brain.contacts import ContactRecipe, sensor_centre_of_mass
+from anc_cli.brain.mlp import forward
+from anc_cli.brain.training import winner_take_all
 from anc_cli.config import WorldConfig
-from anc_cli.nets import position, presence, timing
-from anc_cli.nets.contacts import (
-    ContactRecipe,
-    episode_contacts,
-    posed_contacts,
-    sensor_centre_of_mass,
-    surface_gap,
-)
-from anc_cli.nets.mlp import forward
-from anc_cli.nets.training import winner_take_all
-from anc_cli.pretrain import read_weights
-from anc_cli.waveform import wave_table
+from anc_cli.sim.waveform import wave_table
+from anc_cli.stages.contacts import episode_contacts, posed_contacts, surface_gap
+from anc_cli.store.weights import read_weights
 
 CFG = WorldConfig()
 

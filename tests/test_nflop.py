@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import chisquare
 
-from anc_cli.nets.nflop import NFlop, NFlopConfig, run_cycles
+from anc_cli.brain.nflop import NFlop, NFlopConfig, run_cycles
 
 
 @pytest.mark.parametrize("n", [5, 3])

@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anc_cli import pretrain as pretrain_module
-from anc_cli.artefacts import ArtefactError, read_artefact
+from anc_cli.brain.controller import NETS
+from anc_cli.brain.mlp import TrainConfig
+from anc_cli.brain.wave import WaveRecipe
 from anc_cli.cli import app
 from anc_cli.config import WorldConfig
-from anc_cli.nets.mlp import TrainConfig
-from anc_cli.nets.wave import WaveRecipe
-from anc_cli.pretrain import NETS, read_weights
+from anc_cli.stages import pretrain as pretrain_module
+from anc_cli.store.format import ArtefactError, read_artefact
+from anc_cli.store.weights import read_weights
 
 GOLDEN = Path(__file__).parent / "golden"
 

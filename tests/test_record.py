@@ -14,14 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from anc_cli.artefacts import read_artefact
-from anc_cli.baselines import Straight
 from anc_cli.cli import app
 from anc_cli.config import WorldConfig
-from anc_cli.keys import HeldKeys, decode
-from anc_cli.live import LiveGame, play_live
-from anc_cli.terminal import keys_from_terminal
-from anc_cli.world.world import World, default_ball_start
+from anc_cli.sim.baselines import Straight
+from anc_cli.sim.world import World, default_ball_start
+from anc_cli.stages.record import LiveGame, play_live
+from anc_cli.store.format import read_artefact
+from anc_cli.view.keys import HeldKeys, decode
+from anc_cli.view.terminal import keys_from_terminal
 
 ANC = Path(sys.executable).with_name("anc")
 LEFT, RIGHT, UP = b"\x1b[D", b"\x1b[C", b"\x1b[A"

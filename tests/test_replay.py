@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from anc_cli.artefacts import read_artefact
 from anc_cli.cli import app
+from anc_cli.store.format import read_artefact
 
 TRACES = Path(__file__).resolve().parents[1] / "traces"
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from anc_cli.artefacts import read_artefact
 from anc_cli.cli import app
+from anc_cli.store.format import read_artefact
 from tests.golden_trajectory import GOLDEN, record
 
 GOLDEN_DATASETS = 25  # world (11) + controller (8) + activity per module (6)

@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
+from anc_cli.brain.controller import NETS
 from anc_cli.cli import app
 from anc_cli.config import ControllerConfig
-from anc_cli.evolution_artefact import read_evolution
-from anc_cli.pretrain import NETS
 from anc_cli.report.figures import FIGURES
+from anc_cli.store.evolution import read_evolution
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"

@@ -6,10 +6,10 @@ import h5py
 import numpy as np
 import pytest
 
-from anc_cli.artefacts import ArtefactError
-from anc_cli.bots import record_bot
 from anc_cli.config import WorldConfig
-from anc_cli.traces import read_trace, write_trace
+from anc_cli.sim.bots import record_bot
+from anc_cli.store.format import ArtefactError
+from anc_cli.store.trace import read_trace, write_trace
 
 
 @pytest.fixture(scope="module")

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from anc_cli.canvas import BALL, EMPTY, ROBOT, WALL, BrailleCanvas, draw_scene, plain_text
 from anc_cli.cli import app
 from anc_cli.config import WorldConfig
-from anc_cli.scene import Box, segment_ends, view_box, world_scene
-from anc_cli.world.world import World
+from anc_cli.sim.world import World
+from anc_cli.view.canvas import BALL, EMPTY, ROBOT, WALL, BrailleCanvas, draw_scene, plain_text
+from anc_cli.view.scene import Box, segment_ends, view_box, world_scene
 
 ANC = Path(sys.executable).with_name("anc")
 
@@ -101,7 +101,7 @@ def test_view_plays_in_a_pseudo_terminal(short_trace):
 
 
 def test_no_ball_replay_never_releases_and_reads_nothing(runner, short_trace, tmp_path):
-    from anc_cli.artefacts import read_artefact
+    from anc_cli.store.format import read_artefact
 
     out = tmp_path / "idle.h5"
     result = runner.invoke(app, ["replay", "--baseline", "straight", "--trace", str(short_trace),

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from anc_cli.config import WorldConfig
-from anc_cli.waveform import bump, wave_table
-from anc_cli.world.human import HumanAction
-from anc_cli.world.world import World
+from anc_cli.sim.wall import HumanAction
+from anc_cli.sim.waveform import bump, wave_table
+from anc_cli.sim.world import World
 
 CFG = WorldConfig()
 AWAY = (1.2, 3.0)  # a pinned ball far from both bodies

@@ -13,11 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from anc_cli import kinds
-from anc_cli.analysis import behaviour_figures
-from anc_cli.artefacts import Artefact, ArtefactError, read_artefact
+from anc_cli.brain.controller import DEFAULT, MODULES, WAVE, initiator_weight
 from anc_cli.config import ControllerConfig, WorldConfig, from_dict
-from anc_cli.controller import DEFAULT, MODULES, WAVE, initiator_weight
+from anc_cli.stages.analysis import behaviour_figures
+from anc_cli.store.evolution import EVOLUTION
+from anc_cli.store.format import Artefact, ArtefactError, read_artefact
+from anc_cli.store.trajectory import TRAJECTORY
+from anc_cli.store.weights import WEIGHTS
 
 EXPERIMENTS = {"high": "Experiment 1: high-activity human",
                "low": "Experiment 2: low-activity human"}
@@ -25,7 +27,7 @@ TOUCH = 0.5  # presence p above which the ball counts as touching
 
 
 @dataclass
-class Replay:
+class Trajectory:
     """One trajectory artefact and the figures of it."""
 
     artefact: Artefact
@@ -57,14 +59,14 @@ class Collection:
     folder: Path
     nets: dict[str, Artefact] = field(default_factory=dict)
     evolutions: dict[str, Artefact] = field(default_factory=dict)  # trace stem -> run
-    replays: dict[str, list[Replay]] = field(default_factory=dict)  # trace stem -> replays
+    replays: dict[str, list[Trajectory]] = field(default_factory=dict)  # trace stem -> replays
 
-    def evolved_replay(self, trace: str, with_ball: bool = True) -> Replay | None:
+    def evolved_replay(self, trace: str, with_ball: bool = True) -> Trajectory | None:
         """The evolved robot's replay on ``trace`` (with the ball, or with none in reach)."""
         return next((r for r in self.replays.get(trace, [])
                      if r.controller == "anc" and r.with_ball == with_ball), None)
 
-    def evolved_replays(self) -> list[Replay]:
+    def evolved_replays(self) -> list[Trajectory]:
         """The evolved robots' replays with the ball, in the experiments' order."""
         return [r for t in self.experiments if (r := self.evolved_replay(t)) is not None]
 
@@ -87,19 +89,19 @@ def collect(folder: os.PathLike | str) -> Collection:
 
 
 def _add(found: Collection, artefact: Artefact) -> None:
-    if artefact.kind == kinds.WEIGHTS.kind:
+    if artefact.kind == WEIGHTS.kind:
         found.nets[str(artefact.config.get("net"))] = artefact
-    elif artefact.kind == kinds.EVOLUTION.kind:
+    elif artefact.kind == EVOLUTION.kind:
         found.evolutions[Path(str(artefact.summary.get("trace", artefact.path.stem))).stem] = \
             artefact
-    elif artefact.kind == kinds.TRAJECTORY.kind:
+    elif artefact.kind == TRAJECTORY.kind:
         trace = next((Path(ref.path).stem for ref in artefact.inputs if ref.kind == "trace"), "?")
-        replay = Replay(artefact, trace, str(artefact.config.get("controller", "?")),
+        replay = Trajectory(artefact, trace, str(artefact.config.get("controller", "?")),
                         bool(artefact.config.get("ball", True)))
         found.replays.setdefault(trace, []).append(replay)
 
 
-def state_shares(replay: Replay, touching: bool) -> tuple[np.ndarray, int]:
+def state_shares(replay: Trajectory, touching: bool) -> tuple[np.ndarray, int]:
     """Share of ticks in each 5-flop state (5,) among the ticks with the ball touching
     (p > 0.5) or not, after the first cycle, and how many ticks that is (zeros if none)."""
     behaviour = replay.arrays["controller/behaviour"]
@@ -109,7 +111,7 @@ def state_shares(replay: Replay, touching: bool) -> tuple[np.ndarray, int]:
     return shares, count
 
 
-def flop5_occupancy(with_ball: Replay, no_ball: Replay | None = None
+def flop5_occupancy(with_ball: Trajectory, no_ball: Trajectory | None = None
                     ) -> dict[str, tuple[np.ndarray, int]]:
     """5-flop state shares and tick counts with the ball touching (from the replay with the
     ball) and with no ball (from the no-ball replay if there is one, else from the ticks of
@@ -118,14 +120,14 @@ def flop5_occupancy(with_ball: Replay, no_ball: Replay | None = None
             "no ball": state_shares(no_ball if no_ball is not None else with_ball, False)}
 
 
-def lowest_top(replay: Replay, segment_length: float) -> float:
+def lowest_top(replay: Trajectory, segment_length: float) -> float:
     """The lowest the robot's top came over the replay, m (upright: n * segment length)."""
     poses = replay.arrays["robot/poses"]
     tops = poses[:, :, 1] + 0.5 * segment_length * np.abs(np.cos(poses[:, :, 2]))
     return float(tops.max(axis=1).min())
 
 
-def activity_totals(replay: Replay) -> dict[str, float]:
+def activity_totals(replay: Trajectory) -> dict[str, float]:
     """Each module's summed activity over the whole replay."""
     return {m: float(np.sum(replay.arrays[f"controller/activity/{m}"])) for m in MODULES}
 
@@ -139,11 +141,11 @@ def run_ball_weight(run: Artefact) -> tuple[float, bool]:
     return float(controller.get("ball_weight", ControllerConfig.ball_weight)), False
 
 
-def default_share_without_ball(replay: Replay) -> float:
+def default_share_without_ball(replay: Trajectory) -> float:
     """Share of the no-ball ticks in state 1 (the default mode)."""
     return float(state_shares(replay, False)[0][DEFAULT])
 
 
-def wave_share_touching(replay: Replay) -> float:
+def wave_share_touching(replay: Trajectory) -> float:
     """Share of the ball-touching ticks in state 3 (the wave)."""
     return float(state_shares(replay, True)[0][WAVE])

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from anc_cli.atomic import atomic_path
-from anc_cli.controller import INTRINSIC, STIMULUS
+from anc_cli.brain.controller import INTRINSIC, STIMULUS
 from anc_cli.report.collect import (
     EXPERIMENTS,
     Collection,

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from anc_cli.controller import DEFAULT
+from anc_cli.brain.controller import DEFAULT
 from anc_cli.report.collect import (
     EXPERIMENTS,
     Collection,

@@ -1,0 +1,141 @@
+"""The autonomous neural controller (ANC, SPEC §5, paper Figure 9).
+
+Per control tick, :meth:`NeuralController.act`:
+
+1. reads the 48 sensors s; the presence detector gives p = BP(s), the position predictor
+   q = PP(s) (16);
+2. ticks the 5-flop with the constant-1 line on neuron 1 (``default_weight``) and p on neuron 3
+   (``ball_weight``, or the chromosome's initiator gene if it has one); its latched state
+   picks the behaviour: state 1 the default mode (every u = 0.5, straight and safe), state 3
+   the wave, states 2, 4, 5 hold the current posture;
+3. ticks the 3-flop with drive ``position_gain * (q @ W3)``; its latched state is the command
+   left / stop / right;
+4. at the end of each 3-flop cycle (every ``timing_period`` ticks), in state 3, steps the timing
+   generator by that command;
+5. in state 3 the muscles take the wave generator's output for the timing state.
+
+Both n-flops cycle every tick whatever the stimulus ("burning energy"). Before the 5-flop's
+first cycle ends the robot is straight. Every tick's numbers are kept in :attr:`last`, so a
+recorder can store them. The neuron noise comes from the Generator passed in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from anc_cli.brain import timing
+from anc_cli.brain.genome import INITIATOR, GeneLayout
+from anc_cli.brain.mlp import MLP, forward
+from anc_cli.brain.nflop import NFlop, NFlopConfig
+from anc_cli.config import ControllerConfig, WorldConfig
+
+if TYPE_CHECKING:  # the controller only reads a world it is handed: no pymunk here
+    from anc_cli.sim.world import World
+
+NETS = ("timing", "wave", "position", "presence")  # the pretrained nets, in pretraining order
+DEFAULT, WAVE = 0, 2  # 5-flop states 1 and 3, 0-based
+MODULES = ("presence", "position", "flop5", "flop3", "timing", "wave")
+INTRINSIC = ("flop5", "flop3", "timing")  # active with no stimulus
+STIMULUS = ("presence", "position")  # driven by the sensors
+
+
+@dataclass(frozen=True)
+class Brain:
+    """The four pretrained nets (read by :func:`anc_cli.store.weights.load_brain`)."""
+
+    timing: MLP
+    wave: MLP
+    position: MLP
+    presence: MLP
+
+
+@dataclass(frozen=True)
+class ControllerTick:
+    """Everything the controller computed in one tick."""
+
+    presence: float
+    position: np.ndarray  # (n,) q
+    flop5: np.ndarray  # (5,) outputs
+    flop3: np.ndarray  # (3,) outputs
+    behaviour: int  # latched 5-flop state, 0-based (-1 before the first cycle)
+    command: int  # latched 3-flop state: 0 left, 1 stop, 2 right (-1 before the first)
+    timing: np.ndarray  # (n,) timing generator state
+    wave: np.ndarray  # (n,) wave generator outputs for that state
+    outputs: np.ndarray  # (n,) muscle commands u sent this tick
+    activity: dict  # module -> sum of its neurons' outputs
+
+    @property
+    def timing_position(self) -> int:
+        return int(np.argmax(self.timing))
+
+
+class NeuralController:
+    """The ANC for one episode; build a new one (with a fresh Generator) for every episode."""
+
+    name = "anc"
+
+    def __init__(self, brain: Brain, genes: np.ndarray, world_cfg: WorldConfig,
+                 cfg: ControllerConfig, rng: np.random.Generator) -> None:
+        n = world_cfg.n_joints
+        layout = GeneLayout.for_robot(n, brain.wave.sizes[1], cfg.initiator_gene)
+        blocks = layout.unravel(genes)
+        ball_weight = (initiator_weight(blocks[INITIATOR]) if cfg.initiator_gene
+                       else cfg.ball_weight)
+        self.brain, self.cfg, self.rng = brain, cfg, rng
+        self.wave_net = MLP([blocks["wave_w0"], *brain.wave.weights[1:]], list(brain.wave.biases))
+        self.flop5 = NFlop(_flop(5, cfg.flop_period),
+                           _flop5_weights(cfg.default_weight, ball_weight))
+        self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
+        self.timing_state = np.eye(n)[0]
+        self.wave = forward(self.wave_net, self.timing_state)  # changes only with the timing
+        self.outputs = np.full(n, 0.5)
+        self._straight = np.full(n, 0.5)
+        self.last: ControllerTick | None = None
+
+    def act(self, world: World) -> np.ndarray:
+        sensors = world.sensors()
+        p = float(forward(self.brain.presence, sensors)[0])
+        q = forward(self.brain.position, sensors)
+        five = self.flop5.step(np.array([1.0, p]), self.rng)
+        three = self.flop3.step(q, self.rng)
+        if five.state == WAVE and three.cycle_end and three.state >= 0:
+            command = np.eye(3)[three.state]
+            self.timing_state = timing.step(self.brain.timing, self.timing_state, command)
+            self.wave = forward(self.wave_net, self.timing_state)
+        wave = self.wave
+        if five.state == WAVE:
+            self.outputs = wave
+        elif five.state in (DEFAULT, -1):
+            self.outputs = self._straight
+        activity = {"presence": p, "position": float(q.sum()), "flop5": five.activity,
+                    "flop3": three.activity, "timing": float(self.timing_state.sum()),
+                    "wave": float(wave.sum())}
+        self.last = ControllerTick(p, q, five.outputs, three.outputs, five.state, three.state,
+                                   self.timing_state, wave, self.outputs, activity)
+        return self.outputs
+
+
+def _flop(n: int, period: int) -> NFlopConfig:
+    return NFlopConfig(n=n, period=period, high_ticks=max(1, period // 3))
+
+
+def initiator_weight(gene: np.ndarray | float) -> float:
+    """The 5-flop's ball weight coded by the initiator gene (one value: the (1, 1) block, or a
+    193-gene chromosome's last gene): its magnitude.
+
+    SPEC §5 makes the weight from p positive. Read as a magnitude, a gene pushed past 0 is
+    reflected back (the usual way an evolution strategy keeps a gene in bounds) instead of
+    wandering among negative weights that all mean "never": at 0 the touching ball is left to
+    the default mode and its spontaneous cycles."""
+    return abs(float(np.asarray(gene).item()))
+
+
+def _flop5_weights(default_weight: float, ball_weight: float) -> np.ndarray:
+    """Inputs (constant 1, presence p) -> the 5 neurons."""
+    weights = np.zeros((2, 5))
+    weights[0, DEFAULT] = default_weight
+    weights[1, WAVE] = ball_weight
+    return weights

@@ -1,0 +1,16 @@
+"""The command line: the typer app, its tables and progress, and the terminal views.
+
+``app`` (the typer app: errors as one line, shared options, the entry point), ``commands``
+(one function per ``anc`` command), ``render`` (rich tables and progress bars) and ``screen``
+(the world live in the terminal through rich). typer, click and rich are imported here and
+nowhere else.
+
+May import: any package of anc_cli.
+"""
+
+from anc_cli.cli import commands  # noqa: F401  (registers the commands on the app)
+from anc_cli.cli.app import app, main, reflow_help
+
+reflow_help()
+
+__all__ = ["app", "main"]

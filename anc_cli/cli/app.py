@@ -1,0 +1,122 @@
+"""The ``anc`` app: its error handling, shared options and entry point (SPEC §10).
+
+The commands are in :mod:`anc_cli.cli.commands`; :mod:`anc_cli.cli` registers them.
+
+Exit status: 0 success, 1 a failed run (for example a bar not met), 2 bad input (an artefact
+problem or an impossible option), 130 interrupted. Errors are one line on stderr, no traceback.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import sys
+from collections.abc import Sequence
+from typing import Annotated, Any
+
+import typer
+from typer.core import TyperGroup
+
+from anc_cli import __version__
+from anc_cli.cli.render import render_summary
+from anc_cli.store.format import ArtefactError
+
+INTERRUPTED = 130
+
+
+class CliError(Exception):
+    """Bad input found by a command (not an artefact): one line, exit 2."""
+
+
+class AncGroup(TyperGroup):
+    """Maps every expected failure to one line on stderr and an exit status."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        code = self._run(args, prog_name or "anc", complete_var, extra)
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+    def _run(self, args, prog_name, complete_var, extra) -> int:
+        try:
+            result = super().main(args=args, prog_name=prog_name, complete_var=complete_var,
+                                  standalone_mode=False, **extra)
+        except typer.Exit as stop:
+            return stop.exit_code
+        except typer.TyperException as err:  # click's usage errors (typer's public base)
+            if type(err).__name__ == "NoArgsIsHelpError":  # help was printed when it was made
+                return 0  # (typer's own test, by name: the class is not public)
+            return _fail(f"{_command_name(err)}{err.format_message()}")
+        except (ArtefactError, CliError) as err:
+            return _fail(str(err))
+        except (KeyboardInterrupt, typer.Abort):
+            return _fail("interrupted", 130)
+        if result == INTERRUPTED:  # typer turns Ctrl-C into a silent exit status 130
+            return _fail("interrupted", INTERRUPTED)
+        return result if isinstance(result, int) else 0
+
+
+def _command_name(err: Any) -> str:
+    ctx = getattr(err, "ctx", None)
+    return f"{ctx.command_path}: " if ctx is not None and ctx.command_path != "anc" else ""
+
+
+def _fail(message: str, code: int = 2) -> int:
+    typer.echo(f"anc: error: {' '.join(message.split())}", err=True)
+    return code
+
+
+app = typer.Typer(
+    cls=AncGroup,
+    name="anc",
+    help="Reproduce and extend O. Chang's coconut-dance robot: an autonomous neural controller "
+    "(n-flops, timing, wave, position and presence nets) evolved against a human trace.",
+    epilog="Pipeline: anc pretrain all -> anc evolve -> anc replay -> anc report. "
+    "Every stage reads and writes HDF5 artefacts; 'anc info FILE' says what one holds.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# ------------------------------------------------------------------------- shared options
+JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object to stdout.")]
+QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress, no summary.")]
+SeedOption = Annotated[int, typer.Option("--seed", min=0, help="Seed of every random draw.")]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"anc {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def root(
+    version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+) -> None:
+    """Reproduce and extend O. Chang's coconut-dance robot."""
+
+
+def report_result(summary: dict[str, Any], as_json: bool, quiet: bool) -> None:
+    """A command's result: one JSON object with --json, else a table unless --quiet."""
+    if as_json:
+        typer.echo(json.dumps(summary, sort_keys=True))
+    elif not quiet:
+        render_summary(summary)
+
+
+def reflow_help() -> None:
+    """Each command's help from its docstring, paragraphs joined into single lines (the
+    terminal wraps them; the docstring's own line breaks would show)."""
+    for command in app.registered_commands:
+        if command.help is None and command.callback is not None:
+            text = inspect.cleandoc(command.callback.__doc__ or "")
+            command.help = "\n\n".join(" ".join(p.split()) for p in text.split("\n\n"))
+
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()

@@ -1,0 +1,343 @@
+"""The ``anc`` commands: each parses, calls one or two library functions, prints."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from anc_cli.brain.controller import NETS
+from anc_cli.cli.app import (
+    CliError,
+    JsonOption,
+    QuietOption,
+    SeedOption,
+    app,
+    report_result,
+)
+from anc_cli.cli.render import (
+    evolve_progress,
+    render_info,
+    render_pretrain,
+    render_report,
+    stage_progress,
+)
+from anc_cli.cli.screen import play_trajectory, record_live
+from anc_cli.config import ControllerConfig, WorldConfig
+from anc_cli.evolve.climber import StopRule
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.sim.baselines import BASELINES
+from anc_cli.sim.bots import BOTS, record_bot
+from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
+from anc_cli.stages.pretrain import pretrain_net
+from anc_cli.stages.record import player_robot
+from anc_cli.stages.replay import replay_baseline, replay_evolved
+from anc_cli.store.format import check_inputs, describe, read_artefact
+from anc_cli.store.trace import write_trace
+from anc_cli.store.trajectory import write_trajectory
+from anc_cli.store.weights import summary_of, write_weights
+from anc_cli.view.gif import write_gif
+from anc_cli.view.scene import trajectory_scenes, view_box
+
+
+@app.command(epilog="Examples: anc pretrain all --seed 0 ; "
+             "anc pretrain wave --out-dir /tmp/nets --json")
+def pretrain(
+    net: Annotated[str, typer.Argument(help="timing, wave, position, presence, or all.")],
+    seed: SeedOption = 0,
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder for <net>.h5.")]
+    = Path("artefacts"),
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Train the timing, wave, position and presence nets -> artefacts/<net>.h5.
+
+    Each net's bar (SPEC §4) is measured on held-out data and stored in its artefact; the
+    command exits 1 if a bar is not met (the artefact is still written, for inspection).
+    """
+    if net not in (*NETS, "all"):
+        raise CliError(f"NET must be one of {', '.join(NETS)} or all, got '{net}'")
+    names = NETS if net == "all" else (net,)
+    cfg = WorldConfig()
+    results, failed = {}, []
+    with stage_progress(quiet) as progress:
+        for name in names:
+            trained = pretrain_net(name, cfg, seed, progress)
+            progress.finish(name)
+            path = write_weights(out_dir / f"{name}.h5", trained, cfg, seed)
+            results[name] = dict(summary_of(trained), out=str(path))
+            failed += [f"{name}: {bar.describe()}" for bar in trained.failed()]
+    if as_json:
+        typer.echo(json.dumps({"nets": results, "bars_met": not failed}, sort_keys=True))
+    elif not quiet:
+        render_pretrain(results)
+    if failed:
+        typer.echo("anc pretrain: bar not met: " + "; ".join(failed), err=True)
+        raise typer.Exit(1)
+
+
+@app.command(epilog="Examples: anc record --out traces/mine.h5 ; "
+             "anc record --controller artefacts/evolved-low.h5 --seconds 30 --out traces/mine.h5 ; "
+             "anc record --bot low --seed 1 --out traces/low.h5")
+def record(
+    out: Annotated[Path, typer.Option("--out", help="Trace artefact to write.")],
+    bot: Annotated[str | None, typer.Option("--bot", help="Scripted human: low or high.")] = None,
+    controller: Annotated[Path | None, typer.Option(
+        "--controller", help="Play beside this evolved robot (an evolution artefact).")] = None,
+    baseline: Annotated[str | None, typer.Option(
+        "--baseline", help="Play beside a reference robot: straight (default) or wave.")] = None,
+    seconds: Annotated[float, typer.Option("--seconds", min=1.0, help="Trace length, s.")] = 40.0,
+    seed: SeedOption = 0,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Record a human (or scripted bot) trace -> traces/<name>.h5.
+
+    Without --bot you play in the terminal, in real time: left/right (or a/d) move your wall
+    toward or away from the robot, up/down (w/s) roll its bulge, space releases the ball, p
+    pauses, q ends and saves (so does the end of the time). The robot runs its controller
+    beside you; replaying the trace with the same controller gives the same game.
+    """
+    if bot is not None:
+        if controller is not None or baseline is not None:
+            raise CliError("--bot plays beside the straight robot: drop --controller/--baseline")
+        if bot not in BOTS:
+            raise CliError(f"--bot must be one of {', '.join(BOTS)}, got '{bot}'")
+        trace, result = record_bot(bot, WorldConfig(), seed, seconds)
+        write_trace(out, trace, seed)
+        summary = {"out": str(out), "producer": trace.producer, "ticks": trace.ticks,
+                   "release_tick": trace.release_tick, "bot_game": result.summary()}
+        report_result(summary, as_json, quiet)
+        return
+    if controller is not None and baseline is not None:
+        raise CliError("give --controller or --baseline, not both")
+    if baseline is not None and baseline not in BASELINES:
+        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{baseline}'")
+    if not sys.stdin.isatty():
+        raise CliError("interactive recording needs a terminal on stdin (or use --bot low|high)")
+    robot, cfg, name = player_robot(controller, baseline or "straight")
+    game, ended_by = record_live(robot, cfg, seconds)
+    if not game.actions:
+        raise CliError("nothing was played: no trace written")
+    trace = game.trace()
+    write_trace(out, trace, seed)
+    end = game.result()
+    report_result({"out": str(out), "producer": trace.producer, "controller": name,
+             "ticks": trace.ticks, "release_tick": trace.release_tick, "ended_by": ended_by,
+             "game": {"outcome": end.outcome, "tick": end.tick, "ball_m": list(end.ball)}},
+            as_json, quiet)
+
+
+@app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 800 "
+             "--win-height exit --effort-cost 0.02 --initiator-gene --out "
+             "artefacts/evolved-low.h5 (make all's run) ; anc evolve --trace traces/high.h5 "
+             "--accepted 5000 --workers 2 --resume --out artefacts/evolved-high.h5 (SPEC's 192 "
+             "genes, the paper's rule)")
+def evolve(
+    trace: Annotated[Path, typer.Option("--trace", help="Human trace to evolve against.")],
+    out: Annotated[Path, typer.Option("--out", help="Evolution artefact to write (and resume).")],
+    weights_dir: Annotated[Path, typer.Option("--weights-dir",
+                                              help="Folder of the four pretrained nets.")]
+    = Path("artefacts"),
+    accepted: Annotated[int | None, typer.Option("--accepted", min=1,
+                                                 help="Stop after this many accepted mutations.")]
+    = None,
+    evaluations: Annotated[int | None, typer.Option("--evaluations", min=1,
+                                                    help="Stop after this many mutants.")] = None,
+    minutes: Annotated[float | None, typer.Option("--minutes", min=0.0,
+                                                  help="Stop after this many minutes.")] = None,
+    target: Annotated[float | None, typer.Option(
+        "--target", help="Stop at this fitness (m): the parent's (with --compare mean: the "
+        "mean of at least 3 replays of it).")]
+    = None,
+    seed: SeedOption = 0,
+    workers: Annotated[int, typer.Option("--workers", min=1,
+                                         help="Evaluation processes (default: all cores).")]
+    = os.cpu_count() or 1,
+    children: Annotated[int, typer.Option("--children", min=1,
+                                          help="Mutants per generation (1: the paper's (1+1)).")]
+    = 1,
+    compare: Annotated[str, typer.Option(
+        "--compare", help="stored: mutants face the parent's score when it was accepted (the "
+        "paper); mean: the parent is replayed every generation and they face its mean.")]
+    = "stored",
+    resolution: Annotated[float, typer.Option(
+        "--resolution", min=0.0, help="Compare heights to this, m (0: to the last bit).")]
+    = 0.0,
+    mutation_size: Annotated[float, typer.Option(
+        "--mutation-size", help="A mutated wave gene changes by up to +- this.")]
+    = EvolveConfig.mutation_size,
+    w3_mutation_size: Annotated[float, typer.Option(
+        "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop), or the "
+        "initiator gene, changes by up to +- this.")]
+    = EvolveConfig.w3_mutation_size,
+    win_height: Annotated[str, typer.Option(
+        "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
+        "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
+    = EvolveConfig.win_height,
+    effort_cost: Annotated[float, typer.Option(
+        "--effort-cost", help="A won game gains this, m, per bend-second it did not spend "
+        "(mean |u - 0.5| x s, of 0.5 over the trace): wins that bend less or sooner rank "
+        "higher (0: the paper's fitness).")]
+    = EvolveConfig.effort_cost,
+    initiator_gene: Annotated[bool, typer.Option(
+        "--initiator-gene", help="Also evolve the 5-flop's ball weight (presence -> state 3, "
+        "the wave's initiator) from its fixed value: 193 genes, an extension of SPEC's 192.")]
+    = False,
+    resume: Annotated[bool, typer.Option("--resume",
+                                         help="Continue the run stored in --out.")] = False,
+    checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
+                                                      help="Checkpoint interval, s.")] = 5.0,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Evolve the controller's 192 genes (193 with --initiator-gene) against a trace ->
+    artefacts/evolved-<name>.h5.
+
+    A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
+    parent if its score (the ball's rise, m; a win's, with --win-height exit, the gap's exit,
+    plus --effort-cost per bend-second it saved) is at least the parent's. Results depend only
+    on --seed, never on --workers. Without --resume an existing --out is replaced.
+    """
+    stop = StopRule(accepted=accepted, evaluations=evaluations, minutes=minutes, target=target)
+    if not stop.is_set():
+        raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
+    request = EvolveRequest(trace=trace, weights_dir=weights_dir, out=out, seed=seed,
+                            workers=workers,
+                            evolve=_evolve_config(children=children, compare=compare,
+                                                  resolution=resolution,
+                                                  mutation_size=mutation_size,
+                                                  w3_mutation_size=w3_mutation_size,
+                                                  win_height=win_height,
+                                                  effort_cost=effort_cost),
+                            controller=ControllerConfig(initiator_gene=initiator_gene),
+                            stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
+    with evolve_progress(quiet, evaluations) as progress:
+        summary = evolve_experiment(request, progress)
+    report_result(dict(summary, out=str(out)), as_json, quiet)
+
+
+def _evolve_config(**settings: Any) -> EvolveConfig:
+    try:
+        return EvolveConfig(**settings)
+    except ValueError as err:
+        raise CliError(f"anc evolve: {err}") from None
+
+
+@app.command(epilog="Examples: anc replay artefacts/evolved-low.h5 --draws 12 --out "
+             "artefacts/replay-low.h5 ; anc replay --trace traces/low.h5 --baseline wave --json")
+def replay(
+    artefact: Annotated[Path | None, typer.Argument(help="An evolution artefact to replay.")]
+    = None,
+    trace_path: Annotated[Path | None, typer.Option(
+        "--trace", help="Trace to replay (default: the one the artefact was evolved on).")]
+    = None,
+    baseline: Annotated[str | None, typer.Option(
+        "--baseline", help="Reference controller instead of an artefact: straight or wave.")]
+    = None,
+    weights_dir: Annotated[Path | None, typer.Option(
+        "--weights-dir", help="Folder of the nets (default: where evolve read them).")] = None,
+    accepted: Annotated[int | None, typer.Option(
+        "--accepted", min=0, help="Replay the k-th accepted chromosome (0: the initial one).")]
+    = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Trajectory artefact to write.")]
+    = None,
+    no_ball: Annotated[bool, typer.Option(
+        "--no-ball", help="No ball in reach: the robot on its own activity (default mode).")]
+    = False,
+    view: Annotated[bool, typer.Option(
+        "--view", help="Show the replay live in the terminal (Braille picture).")] = False,
+    speed: Annotated[float, typer.Option(
+        "--speed", min=0.01, help="With --view: playback speed (1 = real time).")] = 1.0,
+    gif: Annotated[Path | None, typer.Option("--gif", help="Write an animated GIF here.")]
+    = None,
+    gif_fps: Annotated[int, typer.Option("--gif-fps", min=1, max=60,
+                                         help="Frames per second of the GIF.")] = 20,
+    draws: Annotated[int, typer.Option(
+        "--draws", min=0, help="Also play the evolved robot on this many fresh noise draws "
+        "(summary: fresh_wins, fresh_mean_rise_m, fresh_mean_wave_activity): learnt, or one "
+        "lucky draw?")] = 0,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Re-simulate a trace with an evolved robot or a baseline -> a trajectory artefact.
+
+    --view plays it in the terminal, --gif writes an animation (no display needed).
+    """
+    if draws and (artefact is None or no_ball):
+        raise CliError("--draws needs an evolution artefact and the ball")
+    if artefact is not None and baseline is not None:
+        raise CliError("give an evolution artefact or --baseline, not both")
+    if view and not sys.stderr.isatty():
+        raise CliError("--view needs a terminal on stderr")
+    if artefact is None:
+        name = baseline or "straight"
+        if trace_path is None:
+            raise CliError("--trace is needed to replay a baseline")
+        if name not in BASELINES:
+            raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
+        played = replay_baseline(trace_path, name, with_ball=not no_ball)
+    else:
+        with stage_progress(quiet or not draws) as progress:
+            played = replay_evolved(artefact, trace_path, weights_dir, accepted,
+                                    with_ball=not no_ball, draws=draws,
+                                    on_draw=lambda k: progress("fresh noise", k, draws))
+    if out is not None:
+        write_trajectory(out, played.recorder.arrays(), played.result, played.trace, played.name,
+                         seed=played.seed, inputs=played.inputs, extra_config=played.config,
+                         extra_summary=played.extra_summary)
+    arrays, world_cfg = played.recorder.arrays(), played.trace.world
+    if gif is not None:
+        every = max(1, round(1.0 / (gif_fps * world_cfg.control_dt)))
+        write_gif(gif, trajectory_scenes(arrays, world_cfg, every), view_box(world_cfg),
+                  every * world_cfg.control_dt)
+    if view:
+        play_trajectory(arrays, world_cfg, played.result.outcome, speed)
+    report_result(played.summary, as_json, quiet)
+
+
+@app.command(epilog="Examples: anc report ; anc report artefacts/paper --out /tmp/paper-report "
+             "--json")
+def report(
+    folder: Annotated[Path, typer.Argument(help="Folder of artefacts (nets, runs, replays).")]
+    = Path("artefacts"),
+    out: Annotated[Path | None, typer.Option(
+        "--out", help="Folder for report.md, index.html and the PNGs (default: FOLDER/report).")]
+    = None,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Turn a folder of artefacts into report.md, index.html and figures.
+
+    Figures: fitness against accepted mutations, ball height over time (evolved robots and
+    baselines), a kymograph of the muscle commands, 5-flop state occupancy, the intrinsic share
+    of activity, pretraining curves and bars; a table sets the experiments against the paper's
+    findings.
+    """
+    from anc_cli.report.document import build_report  # matplotlib: 0.5 s, only when needed
+
+    made = build_report(folder, out if out is not None else folder / "report")
+    if as_json:
+        typer.echo(json.dumps(made.summary(), sort_keys=True))
+    elif not quiet:
+        render_report(made.summary())
+
+
+@app.command(epilog="Examples: anc info artefacts/timing.h5 ; anc info traces/low.h5 --json")
+def info(
+    file: Annotated[Path, typer.Argument(help="An anc artefact (.h5).")],
+    as_json: JsonOption = False,
+) -> None:
+    """Say what an artefact is: kind, schema, provenance, config, datasets, headline figures."""
+    artefact = read_artefact(file)
+    description = describe(artefact)
+    description["inputs"] = [dict(ref.to_dict(), status=status)
+                             for ref, status in check_inputs(artefact)]
+    if as_json:
+        typer.echo(json.dumps(description, indent=2, sort_keys=True))
+    else:
+        render_info(description)

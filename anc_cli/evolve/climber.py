@@ -1,0 +1,185 @@
+"""Mutation-selection hill climbing on the 192 genes (193 with the initiator gene; SPEC §6, paper
+sections 7-8).
+
+The climber speaks ask/tell: :meth:`HillClimber.ask` gives the next generation's λ mutants of
+the parent, :meth:`HillClimber.tell` takes their results and keeps the best one if it scores at
+least as well as the parent (λ = 1 is the paper's (1+1)). The score is the ball's rise
+h_f - h_i (``selection="rise"``, the default) or SPEC §6's fitness, the rise clipped at 0
+(``selection="fitness"``). Clipped, every dropped or held ball scores the same 0, the climber
+accepts every such mutant and drifts, and the drift wears the pretrained wave away; the
+unclipped rise still prefers a held ball to a dropped one. The fitness is what is reported.
+Scores can be compared to a resolution (``resolution``, m). The parent's score is the one it
+had when accepted (``compare="stored"``, the paper's rule) or, with ``compare="mean"``, the
+mean of it and of a replay of the parent in every generation since (same noise as the
+generation's mutants), so a parent that won by a lucky draw is found out.
+
+Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
+from 1) draws its mutation from the stream (seed, "mutation", i) and its neuron noise from
+(seed, "noise", :func:`noise_index` (i)): i itself, or with ``"mean"`` its generation's first
+index (:mod:`anc_cli.seeding`). So a run depends on nothing but its seed and its inputs: not on
+the number of workers, not on where it was stopped and resumed, and any evaluation can be
+replayed exactly from its index.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.fitness import Evaluation
+from anc_cli.seeding import run_stream
+
+
+def noise_index(index: int, cfg: EvolveConfig) -> int:
+    """The noise stream evaluation ``index`` ran with: its own, or ("mean") its generation's,
+    which its siblings and the replayed parent share. Evaluation 0 is the initial one."""
+    if index == 0 or not cfg.replays_parent:
+        return index
+    return index - (index - 1) % cfg.children
+
+
+def mutation(widths: np.ndarray, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
+    """The change evaluation ``index`` makes to its parent, shape of ``widths`` (each gene's
+    half-width, :meth:`EvolveConfig.widths`)."""
+    rng = run_stream(seed, "mutation", index)
+    changed = rng.random(widths.size) < cfg.mutation_rate
+    return np.where(changed, rng.uniform(-widths, widths), 0.0)
+
+
+
+@dataclass
+class ClimbState:
+    """Everything a run needs to continue: the parent and the history of accepted mutations.
+
+    ``evaluations`` counts mutants evaluated (the initial chromosome is evaluation 0).
+    ``history_*`` hold one entry per accepted chromosome, the initial one first.
+    """
+
+    parent: np.ndarray
+    parent_fitness: float
+    parent_index: int
+    parent_score: float = 0.0  # what mutants must reach (see EvolveConfig.compare)
+    parent_samples: int = 1  # replays of the parent that parent_score averages
+    evaluations: int = 0
+    accepted: int = 0
+    history_evaluation: list[int] = field(default_factory=list)
+    history_fitness: list[float] = field(default_factory=list)
+    history_outcome: list[str] = field(default_factory=list)
+    history_score: list[float] = field(default_factory=list)
+    history_wave_activity: list[float] = field(default_factory=list)
+
+    @classmethod
+    def start(cls, initial: np.ndarray, first: Evaluation, cfg: EvolveConfig) -> ClimbState:
+        score = first.score(cfg)
+        return cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0,
+                   parent_score=score, history_evaluation=[0], history_fitness=[first.fitness],
+                   history_outcome=[first.outcome or ""], history_score=[score],
+                   history_wave_activity=[first.wave_activity])
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A chromosome to evaluate: a mutant (its evaluation index) or ("mean") the parent
+    replayed beside its generation (``parent`` set, the index of the generation's first)."""
+
+    index: int
+    genes: np.ndarray
+    noise: int  # the noise stream it runs with
+    parent: bool = False
+
+
+class HillClimber:
+    """(1 + lambda) mutation-selection with ask/tell over a :class:`ClimbState`."""
+
+    def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int,
+                 widths: np.ndarray) -> None:
+        if widths.shape != state.parent.shape:
+            raise ValueError(f"mutation widths of shape {widths.shape} for a chromosome of "
+                             f"shape {state.parent.shape}")
+        self.cfg, self.state, self.seed, self.widths = cfg, state, seed, widths
+
+    def ask(self, ahead: int = 0) -> list[Candidate]:
+        """Generation ``ahead`` after the current one, from the current parent: its mutants,
+        then ("mean") the parent itself with the same noise."""
+        cfg, parent = self.cfg, self.state.parent
+        first = self.state.evaluations + 1 + ahead * cfg.children
+        batch = [Candidate(i, parent + mutation(self.widths, cfg, self.seed, i),
+                           noise_index(i, cfg)) for i in range(first, first + cfg.children)]
+        if cfg.replays_parent:
+            batch.append(Candidate(first, parent, first, parent=True))
+        return batch
+
+    def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:
+        """Take one generation's results (in candidate order); True if the parent changed."""
+        state = self.state
+        replayed = [r for c, r in zip(candidates, results, strict=True) if c.parent]
+        for again in replayed:  # ("mean") the bar: the mean of all the parent's replays so far
+            n = state.parent_samples
+            state.parent_score = (n * state.parent_score + again.score(self.cfg)) / (n + 1)
+            state.parent_samples = n + 1
+        if replayed:
+            kept = [k for k, c in enumerate(candidates) if not c.parent]
+            candidates, results = [candidates[k] for k in kept], [results[k] for k in kept]
+        best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
+        state.evaluations += len(results)
+        score = results[best].score(self.cfg)
+        if score < state.parent_score:
+            return False
+        state.parent = candidates[best].genes
+        state.parent_fitness = results[best].fitness
+        state.parent_score, state.parent_samples = score, 1
+        state.parent_index = candidates[best].index
+        state.accepted += 1
+        state.history_evaluation.append(candidates[best].index)
+        state.history_fitness.append(results[best].fitness)
+        state.history_outcome.append(results[best].outcome or "")
+        state.history_score.append(score)
+        state.history_wave_activity.append(results[best].wave_activity)
+        return True
+
+
+def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveConfig,
+                  seed: int, widths: np.ndarray) -> np.ndarray:
+    """The chromosome after the accepted mutations ``accepted_indices`` (in order), rebuilt
+    exactly from the seed: the history needs no stored genes."""
+    genes = initial.copy()
+    for index in accepted_indices:
+        genes = genes + mutation(widths, cfg, seed, index)
+    return genes
+
+
+@dataclass(frozen=True)
+class StopRule:
+    """When a run ends; any rule that is set and met ends it."""
+
+    accepted: int | None = None
+    evaluations: int | None = None
+    minutes: float | None = None
+    target: float | None = None
+    confirm: int = 3  # with the parent replayed: the target must hold over this many replays
+
+    def reasons(self, state: ClimbState, elapsed_s: float, replays_parent: bool = False
+                ) -> list[str]:
+        """The rules that fired. With ``replays_parent`` the target is met when the mean of
+        the parent's replays reaches it, over at least ``confirm`` replays (one lucky draw
+        does not end a run); otherwise when the parent's fitness does."""
+        fired = []
+        if self.accepted is not None and state.accepted >= self.accepted:
+            fired.append(f"accepted {state.accepted} >= {self.accepted}")
+        if self.evaluations is not None and state.evaluations >= self.evaluations:
+            fired.append(f"evaluations {state.evaluations} >= {self.evaluations}")
+        if self.minutes is not None and elapsed_s >= 60.0 * self.minutes:
+            fired.append(f"minutes {elapsed_s / 60:.2f} >= {self.minutes}")
+        if self.target is not None and replays_parent:
+            if state.parent_samples >= self.confirm and state.parent_score >= self.target:
+                fired.append(f"mean of {state.parent_samples} replays "
+                             f"{state.parent_score:.4f} >= target {self.target}")
+        elif self.target is not None and state.parent_fitness >= self.target:
+            fired.append(f"fitness {state.parent_fitness:.4f} >= target {self.target}")
+        return fired
+
+    def is_set(self) -> bool:
+        return any(v is not None for v in (self.accepted, self.evaluations, self.minutes,
+                                            self.target))

@@ -1,0 +1,82 @@
+"""The hill climber's constants (SPEC §6): mutation rates and sizes, λ, and how scores compare.
+
+A frozen dataclass, apart from the climber's changing state (pycma's and evosax's habit); its
+dict goes into every evolution artefact, and a resumed run must be asked with the same one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from anc_cli.brain.genome import INITIATOR, GeneLayout
+
+COMPARES = ("mean", "stored")
+SELECTIONS = ("rise", "fitness")
+WIN_HEIGHTS = ("ball", "exit")
+
+
+@dataclass(frozen=True)
+class EvolveConfig:
+    """The climber's constants (SPEC §6)."""
+
+    mutation_rate: float = 0.10  # chance that a gene changes
+    mutation_size: float = 0.10  # a wave gene's change is uniform in +- this
+    w3_mutation_size: float = 0.50  # a W3 (or initiator) gene's change is uniform in +- this
+    children: int = 1  # mutants per generation (lambda)
+    selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
+    resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
+    compare: str = "stored"  # "stored": the score the parent got when it was accepted (the
+    # paper's rule, blind to a lucky draw); "mean": each generation replays the parent too
+    # (same noise as its mutants) and the mutants must reach the mean of all its replays
+    win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the gap's
+    # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
+    effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
+
+    def __post_init__(self) -> None:
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"selection must be one of {SELECTIONS}, got {self.selection!r}")
+        if not 0.0 < self.mutation_rate <= 1.0:
+            raise ValueError(f"mutation_rate must lie in (0, 1], got {self.mutation_rate}")
+        if self.children < 1:
+            raise ValueError(f"children must be at least 1, got {self.children}")
+        if self.compare not in COMPARES:
+            raise ValueError(f"compare must be one of {COMPARES}, got {self.compare!r}")
+        if self.resolution < 0.0:
+            raise ValueError(f"resolution must be >= 0, got {self.resolution}")
+        if self.win_height not in WIN_HEIGHTS:
+            raise ValueError(f"win_height must be one of {WIN_HEIGHTS}, got {self.win_height!r}")
+        if self.effort_cost < 0.0:
+            raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
+        if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:
+            raise ValueError("mutation sizes must be positive, got "
+                             f"{self.mutation_size} and {self.w3_mutation_size}")
+
+    def widths(self, layout: GeneLayout) -> np.ndarray:
+        """Each gene's mutation half-width, shape (layout.size,).
+
+        The two blocks live on different scales. The wave genes are a pretrained fine map and
+        take SPEC §6's small steps. W3 weighs the ball's position into the 3-flop against its
+        neuron noise: a W3 whose every row favours *right* by 1 wins on every noise draw tried,
+        and the initial rows favour a command by up to 1 either way. A held ball is a plateau
+        on which the contact row drifts blindly until its command flips; steps of +-0.1 took
+        thousands of mutants to cross it (README, "Where the experiments stand").
+
+        The initiator gene, if the layout has one, is also an n-flop's input weight against
+        its noise and takes W3's size. Its effect is a step: with the ball touching, state 3
+        wins every cycle above a weight of about 0.1 and 6 % of them at 0 (the default mode's
+        spontaneous share), and it starts at 0.2, so steps of +-0.1 must cross a plateau
+        before the share moves."""
+        sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size,
+                 INITIATOR: self.w3_mutation_size}
+        return np.concatenate([np.full(block.size, sizes[block.name])
+                               for block in layout.blocks])
+
+    @property
+    def replays_parent(self) -> bool:
+        return self.compare == "mean"
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)

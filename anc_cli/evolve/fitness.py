@@ -1,0 +1,120 @@
+"""What one evaluation plays and how it is scored (SPEC §6).
+
+An evaluation replays the whole trace from t = 0 with one chromosome and one indexed noise
+stream, through the world's tick loop (:func:`anc_cli.sim.episode.play_trace`); its
+:class:`Evaluation` keeps the outcome, the rise and the bending, and :meth:`Evaluation.score`
+is what selection compares.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from anc_cli.brain.controller import Brain, NeuralController
+from anc_cli.config import ControllerConfig
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.seeding import run_stream
+from anc_cli.sim.episode import EpisodeResult, play_trace
+from anc_cli.sim.game import WON, exit_height
+from anc_cli.sim.trace import Trace
+
+MAX_BEND = 0.5  # the most wave activity a robot can have: every |u - 0.5| at its limit
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything an evaluation needs (sent once to each worker)."""
+
+    trace: Trace
+    brain: Brain
+    controller: ControllerConfig
+    seed: int
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outcome of playing one chromosome on the trace."""
+
+    index: int
+    fitness: float  # SPEC §6: the rise if positive, else 0 (m)
+    outcome: str | None
+    ticks: int
+    rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
+    wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
+    bending_saved_s: float = 0.0  # bend-seconds not spent (see score), s
+    exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
+
+    def score(self, cfg: EvolveConfig) -> float:
+        """What selection compares, m: the rise (or the fitness) to ``cfg.resolution``; a won
+        game's height, with ``win_height="exit"``, is the gap's exit, and it gains
+        ``cfg.effort_cost`` for each bend-second it did not spend.
+
+        A held ball's height differs by micrometres from one mutant (and one noise draw) to
+        the next; compared to the last bit, those differences would pass for progress, and a
+        parent that held the ball a hair higher by luck would block every neutral mutant.
+
+        The game is judged once a tick, so a won ball's centre is up to one tick of flight
+        above the exit: 5.5 cm at 3.3 m/s. Measured there, a flick out of the gap outscores
+        a robot that stood straight while the human lifted. "exit" scores every win at the
+        exit itself, above every game still in play.
+
+        The effort saving ranks the wins by the bending they did not spend, as Gymnasium's
+        ``ctrl_cost_weight`` prices a robot's actions: ``effort_cost`` m per bend-second
+        saved. A game bends mean |u - 0.5| (at most ``MAX_BEND``) each tick from the release
+        to its end; it saves what it did not bend of the most the trace allows (``MAX_BEND``
+        over all the trace's time after the release). So a win saves by bending less and by
+        winning sooner. Without it a wave that neither helps nor spoils the lift is neutral
+        and drifts. Games not won gain nothing: until the ball is out the game is to lift it
+        at all, and a price on bending there taxed the search for the lift (README, "Where
+        the experiments stand"). The saving is not rounded: of two wins, saving a little more
+        is a little better."""
+        height = self.rise if cfg.selection == "rise" else self.fitness
+        won = self.outcome == WON
+        if won and cfg.win_height == "exit" and self.exit_rise is not None:
+            height = self.exit_rise
+        if cfg.resolution > 0.0:
+            height = math.floor(height / cfg.resolution + 0.5) * cfg.resolution
+        if not won:
+            return height
+        return height + cfg.effort_cost * self.bending_saved_s
+
+
+def make_controller(problem: Problem, genes: np.ndarray, index: int,
+                    noise: str = "noise") -> NeuralController:
+    """The controller of evaluation ``index``: this chromosome, that evaluation's noise (or,
+    with ``noise="fresh"``, fresh draw ``index``)."""
+    return NeuralController(problem.brain, genes, problem.trace.world, problem.controller,
+                            run_stream(problem.seed, noise, index))
+
+
+def evaluate(problem: Problem, genes: np.ndarray, index: int) -> Evaluation:
+    """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise."""
+    return _played(problem, make_controller(problem, genes, index), index)
+
+
+def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation:
+    """Replay with fresh noise ``draw`` (0, 1, ...), from a stream no evaluation of the run
+    uses: how a chromosome does when its luck is not the one it was selected with. The
+    result's index is ``-1 - draw``."""
+    return _played(problem, make_controller(problem, genes, draw, "fresh"), -1 - draw)
+
+
+def bending_saved(trace: Trace, result: EpisodeResult) -> float:
+    """Bend-seconds a game did not spend, s: ``MAX_BEND`` over the trace's time after the
+    release, less its mean |u - 0.5| over its own ticks after the release times their time."""
+    if result.release_tick is None:
+        return 0.0
+    dt = trace.world.control_dt
+    most = MAX_BEND * (trace.ticks - result.release_tick) * dt
+    return most - result.wave_activity * (result.ticks - result.release_tick) * dt
+
+
+def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
+    result = play_trace(problem.trace, controller)
+    return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
+                      ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
+                      bending_saved_s=bending_saved(problem.trace, result),
+                      exit_rise=exit_height(problem.trace.world) - result.release_height)

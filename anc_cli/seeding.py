@@ -1,0 +1,51 @@
+"""Indexed random streams: the one place a ``numpy.random.Generator`` is made.
+
+Every random draw of anc comes from a stream named by a run's seed, a purpose and, where one
+run draws many times, an index. A stream is
+``default_rng(SeedSequence(seed, spawn_key=key))``, so it depends on nothing but its name: not
+on the order in which streams are made, the number of workers, or a resume.
+
+=====================  ==========================  ==========================================
+stream                 spawn key                   what draws from it
+=====================  ==========================  ==========================================
+pretrain ``timing``    (1,)                        the timing net's data and initial weights
+pretrain ``wave``      (2,)                        the wave net's restarts
+pretrain ``position``  (3,)                        the position net's initial weights
+pretrain ``presence``  (4,)                        the presence net's noise patterns, weights
+pretrain ``contacts``  (5,)                        the world contacts both sensor nets share
+run ``initial``        (1, 0)                      an evolution's initial W3
+run ``mutation``       (2, i)                      evaluation i's mutation
+run ``noise``          (3, i)                      the neuron noise of evaluation (stream) i
+run ``fresh``          (4, d)                      fresh noise draw d of ``anc replay --draws``
+bot                    none: ``default_rng(seed)``  a scripted human's habits (``--bot``)
+=====================  ==========================  ==========================================
+
+The pretraining and the run keys are spawn keys of different lengths, so no pretraining stream
+is a run stream. They are the keys of the first release: changing one changes every result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+PRETRAIN_STREAMS = {"timing": 1, "wave": 2, "position": 3, "presence": 4, "contacts": 5}
+RUN_STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4}
+
+
+def pretrain_stream(seed: int, name: str) -> np.random.Generator:
+    """The stream of one pretrained net (or of the world contacts) for a pretraining seed."""
+    return _generator(seed, (PRETRAIN_STREAMS[name],))
+
+
+def run_stream(seed: int, name: str, index: int = 0) -> np.random.Generator:
+    """The stream ``name`` of evaluation ``index`` in an evolution run of ``seed``."""
+    return _generator(seed, (RUN_STREAMS[name], index))
+
+
+def bot_stream(seed: int) -> np.random.Generator:
+    """A scripted human's stream: its seed alone (the seed of ``anc record --bot``)."""
+    return np.random.default_rng(seed)
+
+
+def _generator(seed: int, key: tuple[int, ...]) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))

@@ -1,0 +1,151 @@
+"""``anc evolve`` as a library call: load the inputs, start or resume, climb, checkpoint.
+
+:func:`evolve_experiment` is everything the command does except parsing and printing. A run
+writes its artefact at every checkpoint (atomically), so a crash or Ctrl-C loses at most the
+last few seconds; ``resume`` continues from the artefact and ends exactly where an uninterrupted
+run would. An evolved robot is played back by :mod:`anc_cli.stages.replay`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anc_cli.brain.genome import GeneLayout, initial_chromosome
+from anc_cli.config import ControllerConfig
+from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.driver import Evaluator, run
+from anc_cli.evolve.fitness import Problem, evaluate
+from anc_cli.seeding import run_stream
+from anc_cli.sim.game import WON
+from anc_cli.store.evolution import EvolutionRecord, read_evolution, write_evolution
+from anc_cli.store.format import ArtefactError, InputRef, input_ref
+from anc_cli.store.trace import read_trace
+from anc_cli.store.weights import load_brain
+
+
+@dataclass(frozen=True)
+class EvolveRequest:
+    """What ``anc evolve`` was asked."""
+
+    trace: Path
+    weights_dir: Path
+    out: Path
+    seed: int = 0
+    workers: int = 1
+    evolve: EvolveConfig = EvolveConfig()
+    controller: ControllerConfig = ControllerConfig()
+    stop: StopRule = StopRule()
+    resume: bool = False
+    checkpoint_every_s: float = 5.0
+
+
+Progress = Callable[[ClimbState, float], None]
+
+
+def load_problem(trace_path: Path, weights_dir: Path, controller: ControllerConfig,
+                 seed: int) -> tuple[Problem, list[InputRef]]:
+    """The problem of a run (trace, nets, wiring, seed) and the provenance of its inputs."""
+    trace = read_trace(trace_path)
+    brain, weight_refs = load_brain(weights_dir, trace.world)
+    problem = Problem(trace=trace, brain=brain, controller=controller, seed=seed)
+    return problem, [input_ref(trace_path), *weight_refs]
+
+
+def layout_of(problem: Problem) -> GeneLayout:
+    return GeneLayout.for_robot(problem.trace.world.n_joints, problem.brain.wave.sizes[1],
+                                problem.controller.initiator_gene)
+
+
+def initial_of(problem: Problem) -> np.ndarray:
+    """The run's initial chromosome (SPEC §6), from its seed's "initial" stream."""
+    return initial_chromosome(layout_of(problem), problem.brain.wave.weights[0],
+                              run_stream(problem.seed, "initial"), problem.controller.ball_weight)
+
+
+def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:
+    """Run (or resume) an evolution; returns the summary written into the artefact."""
+    problem, inputs = load_problem(request.trace, request.weights_dir, request.controller,
+                                   request.seed)
+    trace, layout = problem.trace, layout_of(problem)
+    record = _resumable(request, inputs) if request.resume and request.out.exists() else None
+    if record is None:
+        initial = initial_of(problem)
+        first = evaluate(problem, initial, 0)
+        state, elapsed = ClimbState.start(initial, first, request.evolve), 0.0
+    else:
+        initial, state, elapsed = record.initial, record.state, record.elapsed_s
+    began, evaluations_before = time.monotonic(), state.evaluations
+    summary: dict[str, Any] = {}
+
+    def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
+        summary.clear()
+        rate = (state.evaluations - evaluations_before) / max(time.monotonic() - began, 1e-9)
+        fired = request.stop.reasons(state, elapsed_s, request.evolve.replays_parent)
+        summary.update(_summary(state, request, elapsed_s, fired, rate))
+        write_evolution(request.out, state, initial, evolve=request.evolve,
+                        controller=request.controller, world=trace.world, layout=layout,
+                        seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
+                        summary=summary)
+
+    with Evaluator(problem, request.workers) as evaluator:
+        climber = HillClimber(request.evolve, state, request.seed, request.evolve.widths(layout))
+        run(climber, evaluator, request.stop,
+            elapsed_s=elapsed, checkpoint=checkpoint,
+            checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
+    return dict(summary)
+
+
+def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reasons: list[str],
+             rate: float) -> dict[str, Any]:
+    return {
+        "best_fitness": state.parent_fitness,
+        "best_score": state.parent_score,
+        "best_replays": state.parent_samples,
+        "selection": request.evolve.selection,
+        "compare": request.evolve.compare,
+        "best_index": state.parent_index,
+        "best_wave_activity": state.history_wave_activity[-1],
+        "won": state.history_outcome[-1] == WON,
+        "initial_fitness": state.history_fitness[0],
+        "initial_won": state.history_outcome[0] == WON,
+        "evaluations": state.evaluations,
+        "accepted": state.accepted,
+        "first_win_evaluation": _first_win(state),
+        "seconds": round(elapsed_s, 2),
+        "evaluations_per_second": round(rate, 3),
+        "workers": request.workers,
+        "children": request.evolve.children,
+        "stopped": reasons,
+        "trace": str(request.trace),
+    }
+
+
+def _first_win(state: ClimbState) -> int | None:
+    for index, outcome in zip(state.history_evaluation, state.history_outcome, strict=True):
+        if outcome == WON:
+            return index
+    return None
+
+
+def _resumable(request: EvolveRequest, inputs: list[InputRef]) -> EvolutionRecord:
+    """The run stored at ``request.out``, if it is the same experiment (else ArtefactError)."""
+    record = read_evolution(request.out)
+    if record.seed != request.seed:
+        raise ArtefactError(record.path, f"was run with --seed {record.seed}, not {request.seed}")
+    if record.evolve != request.evolve:
+        raise ArtefactError(record.path, f"was run with {record.evolve}, not {request.evolve}")
+    if record.controller != request.controller:
+        raise ArtefactError(record.path, "was run with another controller config")
+    recorded = {(ref.kind, Path(ref.path).name): ref.sha256 for ref in record.inputs}
+    for ref in inputs:
+        if recorded.get((ref.kind, Path(ref.path).name)) != ref.sha256:
+            raise ArtefactError(record.path, f"was run on another {Path(ref.path).name} "
+                                             f"({ref.path} has changed or differs)")
+    return record

@@ -1,0 +1,167 @@
+"""The ``evolution`` artefact: a run's best chromosome, its history, and all it needs to resume.
+
+Datasets: ``best`` (192,) the parent (the fittest chromosome so far); ``initial`` (192,) where
+the run started; ``history/evaluation`` (A,) the evaluation index of each accepted chromosome
+(0 is the initial one) and ``history/fitness`` (A,) its fitness, m; ``history/score`` (A,) what
+selection compared (the rise, m, by default); ``history/outcome`` (A,) won, lost or empty;
+``history/wave_activity`` (A,) how much it bent, mean |u - 0.5| (NaN in runs made before it was
+kept);
+``genome/names`` (192,) each gene's name. ``config`` holds the climber, controller and world
+configs and the gene layout (its blocks and their shapes: the one record of the chromosome's
+shape, read back from here, never rebuilt from defaults); ``meta`` the counts, the best's
+evaluation index (which names its noise stream), the time spent and whether the run is done;
+``inputs`` the trace and the four weight artefacts with their sha256.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from anc_cli.brain.genome import INITIATOR, GeneLayout
+from anc_cli.config import ControllerConfig, WorldConfig, from_dict
+from anc_cli.evolve.climber import ClimbState
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.store.format import (
+    ArtefactError,
+    InputRef,
+    KindSpec,
+    read_artefact,
+    register_kind,
+    write_artefact,
+)
+
+EVOLUTION = register_kind(
+    KindSpec(
+        kind="evolution",
+        schema=1,
+        required=("best", "history/evaluation", "history/fitness"),
+        finite=("best",),
+    )
+)
+
+
+@dataclass
+class EvolutionRecord:
+    """An evolution artefact read back."""
+
+    path: Path
+    state: ClimbState
+    initial: np.ndarray
+    evolve: EvolveConfig
+    controller: ControllerConfig
+    world: WorldConfig
+    layout: GeneLayout
+    seed: int
+    inputs: list[InputRef]
+    elapsed_s: float
+    done: bool
+    summary: dict[str, Any]
+
+    def input_of(self, kind: str, name: str | None = None) -> InputRef:
+        """The recorded input of ``kind`` (a weights input by its file name ``<name>.h5``)."""
+        for ref in self.inputs:
+            if ref.kind == kind and (name is None or Path(ref.path).stem == name):
+                return ref
+        raise ArtefactError(self.path, f"records no {name or kind} input")
+
+
+def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndarray, *,
+                    evolve: EvolveConfig, controller: ControllerConfig, world: WorldConfig,
+                    layout: GeneLayout, seed: int, inputs: list[InputRef], elapsed_s: float,
+                    done: bool, summary: dict[str, Any]) -> Path:
+    """Write (atomically) the state of a run: a checkpoint, or with ``done`` its result."""
+    datasets = {
+        "best": state.parent,
+        "initial": initial,
+        "history/evaluation": np.array(state.history_evaluation, dtype=np.int64),
+        "history/fitness": np.array(state.history_fitness, dtype=float),
+        "history/outcome": np.array(state.history_outcome, dtype=str),
+        "history/score": np.array(state.history_score, dtype=float),
+        "history/wave_activity": np.array(state.history_wave_activity, dtype=float),
+        "genome/names": np.array(layout.names(), dtype=str),
+    }
+    config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
+              "world": world.to_dict(), "layout": layout.to_dict()}
+    meta = {"evaluations": state.evaluations, "accepted": state.accepted,
+            "best_fitness": state.parent_fitness, "best_index": state.parent_index,
+            "best_score": state.parent_score, "best_samples": state.parent_samples,
+            "elapsed_s": elapsed_s, "done": done}
+    return write_artefact(path, EVOLUTION.kind, datasets, config=config, seed=seed,
+                          inputs=inputs, meta=meta, summary=summary)
+
+
+def _older_defaults(evolve: dict) -> dict:
+    """The climber config of a run made before a setting existed, as that run behaved: W3
+    mutated by ``mutation_size`` like every gene (so its accepted chromosomes rebuild
+    exactly), a win scored the ball's centre, and bending cost nothing."""
+    older = {"effort_cost": 0.0, "win_height": "ball"}
+    if "mutation_size" in evolve:
+        older["w3_mutation_size"] = evolve["mutation_size"]
+    return {**older, **evolve}
+
+
+def _history_wave(artefact) -> list[float]:
+    """``history/wave_activity``, or NaN for each accepted chromosome of an older run."""
+    if "history/wave_activity" in artefact:
+        return [float(v) for v in artefact["history/wave_activity"]]
+    return [math.nan] * len(artefact["history/evaluation"])
+
+
+def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
+    """Read an evolution artefact; ArtefactError on any inconsistency."""
+    artefact = read_artefact(path, EVOLUTION.kind)
+    where = artefact.path
+    try:
+        evolve = from_dict(EvolveConfig, _older_defaults(artefact.config["evolve"]))
+        controller = from_dict(ControllerConfig, artefact.config["controller"])
+        world = from_dict(WorldConfig, artefact.config["world"])
+        meta = artefact.meta
+        state = ClimbState(
+            parent=np.asarray(artefact["best"], dtype=float),
+            parent_fitness=float(meta["best_fitness"]),
+            parent_index=int(meta["best_index"]),
+            parent_score=float(meta["best_score"]),
+            parent_samples=int(meta.get("best_samples", 1)),
+            evaluations=int(meta["evaluations"]),
+            accepted=int(meta["accepted"]),
+            history_evaluation=[int(v) for v in artefact["history/evaluation"]],
+            history_fitness=[float(v) for v in artefact["history/fitness"]],
+            history_outcome=[str(v) for v in artefact["history/outcome"]],
+            history_score=[float(v) for v in artefact["history/score"]],
+            history_wave_activity=_history_wave(artefact),
+        )
+        elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
+        layout = GeneLayout.from_dict(artefact.config["layout"])
+    except (KeyError, TypeError, ValueError) as err:
+        raise ArtefactError(where, f"bad evolution metadata ({err})") from None
+    _check_layout(where, layout, world, controller)
+    if state.parent.shape != (layout.size,):
+        raise ArtefactError(where, f"best chromosome has {state.parent.size} genes, "
+                                   f"the layout needs {layout.size}")
+    lengths = {len(v) for v in (state.history_evaluation, state.history_fitness,
+                                 state.history_wave_activity)}
+    if len(lengths) != 1:
+        raise ArtefactError(where, "the history/ datasets differ in length")
+    return EvolutionRecord(path=where, state=state, initial=np.asarray(artefact["initial"]),
+                           evolve=evolve, controller=controller, world=world, layout=layout,
+                           seed=artefact.seed, inputs=artefact.inputs, elapsed_s=elapsed,
+                           done=done, summary=artefact.summary)
+
+
+def _check_layout(where: Path, layout: GeneLayout, world: WorldConfig,
+                  controller: ControllerConfig) -> None:
+    """The stored layout must fit the stored robot: one W3 row per joint, an initiator block
+    exactly when the controller evolves it."""
+    blocks = {block.name: block.shape for block in layout.blocks}
+    if blocks["w3"] != (world.n_joints, 3) or blocks["wave_w0"][0] != world.n_joints:
+        raise ArtefactError(where, f"gene layout {layout.to_dict()['blocks']} does not fit a "
+                                   f"{world.n_joints}-joint robot")
+    if layout.has(INITIATOR) != controller.initiator_gene:
+        raise ArtefactError(where, "gene layout and controller config disagree on the "
+                                   "initiator gene")
