@@ -24,12 +24,15 @@ replayed exactly from its index.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.fitness import Evaluation
 from anc_cli.seeding import run_stream
+
+if TYPE_CHECKING:  # the climber reads results, it never plays a game: no physics imported
+    from anc_cli.evolve.fitness import Evaluation
 
 
 def noise_index(index: int, cfg: EvolveConfig) -> int:

@@ -4,6 +4,8 @@
 ``gif`` (Pillow frames), ``keys`` (terminal bytes -> keys held -> the human's action) and
 ``terminal`` (reading keys without blocking).
 
-May import: the leaves and :mod:`anc_cli.sim`. It sits below the stages, which use it: the live
-game (:mod:`anc_cli.stages.record`) reads the held keys through :mod:`anc_cli.view.keys`.
+It sits below the stages, which use it: the live game (:mod:`anc_cli.stages.record`) reads the
+held keys through :mod:`anc_cli.view.keys`.
+
+May import: the leaves and :mod:`anc_cli.sim`.
 """
