@@ -2,9 +2,9 @@
 
 Side by side in one run, on the shipped low trace (20 s), with the golden weights:
 (a) the same 12 mutants of one run with 1 worker and with 2 workers: mutants/s of each and
-    their ratio, for both comparisons (``mean``, the default: each generation also replays the
-    parent, so 2 workers run a mutant and its parent side by side; ``stored``: the second worker
-    evaluates the next generation speculatively);
+    their ratio, for both comparisons (``stored``, the default and the paper's rule: the second
+    worker evaluates the next generation speculatively; ``mean``: each generation also replays
+    the parent, so 2 workers run a mutant and its parent side by side);
 (b) one evaluation of the initial chromosome against the bare ``space.step`` calls it contains
     (ticks x substeps on an identical world): the ratio is the cost of sensors, nets, n-flops
     and our tick around pymunk.

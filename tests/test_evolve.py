@@ -30,7 +30,7 @@ from anc_cli.evolve.climber import (
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.fitness import Evaluation, bending_saved, evaluate, evaluate_fresh
 from anc_cli.seeding import run_stream
-from anc_cli.sim.episode import EpisodeResult
+from anc_cli.sim.game import EpisodeResult
 from anc_cli.stages.replay import evolved_robot, replay_evolved
 from anc_cli.store.evolution import read_evolution
 from anc_cli.store.format import read_artefact, write_artefact
@@ -542,3 +542,62 @@ def test_the_initiator_gene_is_evolved_stored_and_replayed(runner, short_trace, 
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, out, "--evaluations",
                                                          "31", "--resume")))
     assert "another controller config" in line and out.read_bytes() == before
+
+
+def test_the_gene_layout_is_read_from_the_run_not_rebuilt_from_defaults(runner, short_trace,
+                                                                         tmp_path):
+    """A wave net with 7 hidden units (not genome's default 9) gives 16 x 3 + 16 x 7 = 160
+    genes: the run reads back with that layout, and its accepted chromosomes rebuild with
+    widths of that shape and replay to their stored fitness."""
+    from anc_cli.brain.mlp import init_mlp
+    from anc_cli.brain.training import Pretrained
+    from anc_cli.store.weights import write_weights
+
+    weights = tmp_path / "nets"
+    weights.mkdir()
+    for name in ("timing", "position", "presence"):
+        shutil.copy(GOLDEN / f"{name}.h5", weights / f"{name}.h5")
+    net = init_mlp([16, 7, 16], np.random.default_rng(5))
+    write_weights(weights / "wave.h5", Pretrained("wave", net, np.ones(2), {}, []),
+                  WorldConfig(), seed=5)
+    out = tmp_path / "e.h5"
+    args = ["evolve", "--trace", str(short_trace), "--weights-dir", str(weights), "--out",
+            str(out), "--quiet", "--json", "--evaluations", "6", "--workers", "1",
+            "--w3-mutation-size", "2.0"]
+    assert runner.invoke(app, args).exit_code == 0
+    record = read_evolution(out)
+    assert record.layout == GeneLayout.for_robot(16, 7) and record.state.parent.shape == (160,)
+    assert record.evolve.widths(record.layout).shape == (160,)
+    assert len(record.state.history_evaluation) >= 2, "the test needs an accepted mutant"
+    for accepted, stored in enumerate(record.state.history_fitness):
+        replayed = runner.invoke(app, ["replay", str(out), "--accepted", str(accepted),
+                                       "--json"])
+        assert replayed.exit_code == 0, replayed.output
+        assert json.loads(replayed.stdout)["fitness"] == stored
+
+
+@pytest.mark.parametrize("layout, problem", [
+    ({"blocks": [{"name": "w3", "shape": [16, 3]}]}, "not w3, wave_w0"),
+    ({"blocks": [{"name": "w3", "shape": [16, 3]}, {"name": "wave_w0", "shape": [16, 9]},
+                 {"name": "mystery", "shape": [1, 1]}]}, "unknown gene block 'mystery'"),
+    ({"blocks": [{"name": "w3", "shape": [12, 3]}, {"name": "wave_w0", "shape": [12, 9]}]},
+     "does not fit a 16-joint robot"),
+    ({"blocks": [{"name": "w3", "shape": [16, 3]}, {"name": "wave_w0", "shape": [16, 9]},
+                 {"name": "flop5_ball", "shape": [1, 1]}]}, "disagree on the initiator gene"),
+    ({"blocks": [{"name": "w3", "shape": [16, 3]}, {"name": "wave_w0", "shape": [16, 9]}],
+      "size": 190}, "add up to 192, not 190"),
+])
+def test_a_bad_stored_layout_is_one_line_naming_the_file(runner, short_trace, tmp_path, layout,
+                                                         problem):
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "2", "--workers",
+                                          "1")).exit_code == 0
+    artefact = read_artefact(out)
+    write_artefact(out, "evolution", artefact.datasets,
+                   config=dict(artefact.config, layout=layout), seed=artefact.seed,
+                   inputs=artefact.inputs, meta=artefact.meta, summary=artefact.summary)
+    before = out.read_bytes()
+    result = runner.invoke(app, ["replay", str(out)])
+    assert result.exit_code == 2 and problem in result.stderr
+    assert str(out) in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert out.read_bytes() == before
