@@ -27,7 +27,7 @@ BUDGET_high ?= --evaluations 1500 --resolution 0.01 --compare mean
 # |u - 0.5| x s) it did not spend. Without a price, a wave that does not spoil the lift drifts,
 # and the robot on the busy trace waves as much as the other. And what they evolve: SPEC's 192
 # genes plus the 5-flop's ball weight, without which the share of ticks in state 3 is the
-# same for every robot (README, "Where the experiments stand"). Drop --initiator-gene for
+# same for every robot (docs/experiments.md, "Where the experiments stand"). Drop --initiator-gene for
 # SPEC's chromosome
 CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 # the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)

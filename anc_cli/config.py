@@ -21,7 +21,7 @@ class WorldConfig:
     segment_length: float = 0.10
     segment_width: float = 0.04
     segment_mass: float = 0.10
-    armature: float = 30.0  # segment moment of inertia multiplier (10 rocked; see README)
+    armature: float = 30.0  # segment moment of inertia multiplier (10 rocked; docs/model.md)
     # muscles: a GearJoint per joint driving the relative angle to alpha*(2u-1)
     alpha_deg: float = 15.0
     muscle_error_bias: float = 0.05  # fraction of error left after 1 s (lag ~0.33 s)

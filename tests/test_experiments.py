@@ -92,7 +92,8 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
 
 FAST_LIFT = pytest.mark.xfail(
     reason="this seed's busy-trace robot keeps its initiator on and learns the low robot's fast "
-           "lift (wave 0.255 and 0.257 for seeds 1 and 2, state 3 in every cycle): README",
+           "lift (wave 0.255 and 0.257 for seeds 1 and 2, state 3 in every cycle): "
+           "docs/experiments.md",
     strict=True)
 
 

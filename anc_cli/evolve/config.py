@@ -62,7 +62,7 @@ class EvolveConfig:
         neuron noise: a W3 whose every row favours *right* by 1 wins on every noise draw tried,
         and the initial rows favour a command by up to 1 either way. A held ball is a plateau
         on which the contact row drifts blindly until its command flips; steps of +-0.1 took
-        thousands of mutants to cross it (README, "Where the experiments stand").
+        thousands of mutants to cross it (docs/experiments.md, "Where the experiments stand").
 
         The initiator gene, if the layout has one, is also an n-flop's input weight against
         its noise and takes W3's size. Its effect is a step: with the ball touching, state 3

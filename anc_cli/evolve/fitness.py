@@ -68,8 +68,8 @@ class Evaluation:
         over all the trace's time after the release). So a win saves by bending less and by
         winning sooner. Without it a wave that neither helps nor spoils the lift is neutral
         and drifts. Games not won gain nothing: until the ball is out the game is to lift it
-        at all, and a price on bending there taxed the search for the lift (README, "Where
-        the experiments stand"). The saving is not rounded: of two wins, saving a little more
+        at all, and a price on bending there taxed the search for the lift (docs/experiments.md,
+        "Where the experiments stand"). The saving is not rounded: of two wins, saving a little more
         is a little better."""
         height = self.rise if cfg.selection == "rise" else self.fitness
         won = self.outcome == WON
