@@ -1,3 +1,3 @@
 """anc: the autonomous neural controller of O. Chang's coconut-dance worm robot."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

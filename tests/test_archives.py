@@ -22,7 +22,8 @@ from anc_cli.store.weights import read_weights
 
 ARCHIVES = Path(__file__).parent / "data" / "archives"
 RELEASES = sorted(p for p in ARCHIVES.iterdir() if p.is_dir())
-NETS = ("timing", "wave", "position", "presence")
+SIZES = {"timing": [19, 24, 16], "wave": [16, 9, 16], "position": [48, 24, 16],
+         "presence": [48, 8, 1]}
 
 
 def test_every_release_archives_every_kind():
@@ -34,11 +35,11 @@ def test_every_release_archives_every_kind():
 
 @pytest.mark.parametrize("release", RELEASES, ids=lambda p: p.name)
 def test_archived_weights_and_trace_read(release):
-    for name in NETS:
-        net, _ = read_weights(release / f"{name}.h5", name)
-        assert net.sizes[0] in (16 + 3, 16, 48)
+    for name, sizes in SIZES.items():
+        net, artefact = read_weights(release / f"{name}.h5", name)
+        assert net.sizes == sizes and artefact.summary["bars_met"]
     trace = read_trace(release / "trace.h5")
-    assert trace.ticks > trace.release_tick > 0
+    assert trace.ticks > trace.release_tick > 0 and trace.producer == "bot:low"
 
 
 def _replayed_fitness(runner, release: Path, run: Path, accepted: int) -> float:
