@@ -1,35 +1,55 @@
-"""Evolution speed: evaluations/s with 1 and 2 workers, and an evaluation against bare physics.
+"""Evolution speed, measured side by side in one run (``make bench``), on the shipped low trace
+(20 s) with the golden weights. Prints the lines the speed issue's bars read:
 
-Side by side in one run, on the shipped low trace (20 s), with the golden weights:
-(a) the same 12 mutants of one run with 1 worker and with 2 workers: mutants/s of each and
-    their ratio, for both comparisons (``stored``, the default and the paper's rule: the second
-    worker evaluates the next generation speculatively; ``mean``: each generation also replays
-    the parent, so 2 workers run a mutant and its parent side by side);
-(b) one evaluation of the initial chromosome against the bare ``space.step`` calls it contains
-    (ticks x substeps on an identical world): the ratio is the cost of sensors, nets, n-flops
-    and our tick around pymunk.
+- ``evaluation/physics ratio``: one evaluation of the initial chromosome against the
+  ``space.step`` calls it contains, timed inside that game (the ball squeezed and rolling costs
+  pymunk more than a world at rest): 1.0 would be an evaluation that costs its physics and
+  nothing more. The ratio against the same number of steps of a world at rest (the first
+  release's measure) is printed beside it;
+- ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1,
+  two mutants a generation (two independent games); the same for ``--children 1`` with both
+  comparisons (``stored``, the default: the second worker evaluates the next generation
+  speculatively; ``mean``: it replays the parent beside the mutant);
+- ``tick cost per joint (8/16/32 joints)``: a full tick (world and controller) of robots of 8,
+  16 and 32 joints, divided by the joints;
+- the breakdown of one tick: physics, world writes (everything in ``World.step`` but the
+  physics), sensors, nets (presence and position), n-flops, the rest.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections.abc import Callable
 from pathlib import Path
 
-from anc_cli.config import ControllerConfig
+import numpy as np
+
+from anc_cli.brain.controller import Brain, NeuralController
+from anc_cli.brain.genome import GeneLayout, initial_chromosome
+from anc_cli.brain.mlp import forward, init_mlp
+from anc_cli.config import ControllerConfig, WorldConfig
 from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import Evaluator, run
-from anc_cli.evolve.fitness import Problem, evaluate
+from anc_cli.evolve.fitness import Problem, evaluate, make_controller
+from anc_cli.sim.episode import run_episode
+from anc_cli.sim.trace import Trace, TracePlayer
 from anc_cli.sim.world import World
 from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 
 ROOT = Path(__file__).parent.parent
 EVALUATIONS = 12
+REPEATS = 3  # timings are the best of this many
 
 
 def problem() -> Problem:
     return load_problem(ROOT / "traces" / "low.h5", ROOT / "tests" / "golden",
                         ControllerConfig(), seed=0)[0]
+
+
+def best_of(measure: Callable[[], float], repeats: int = REPEATS) -> float:
+    return min(measure() for _ in range(repeats))
 
 
 def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
@@ -39,34 +59,154 @@ def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
     with Evaluator(p, workers) as evaluator:
         evaluator.map(HillClimber(cfg, state, 0, widths).ask())  # warm the pool up
         start = time.perf_counter()
-        run(HillClimber(cfg, state, 0, widths), evaluator, StopRule(evaluations=EVALUATIONS))
+        climber = HillClimber(cfg, dataclasses.replace(state), 0, widths)
+        run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
         return EVALUATIONS / (time.perf_counter() - start)
 
 
 def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
+    """Seconds of one evaluation, of as many physics steps of a world at rest, and its ticks
+    (best of 3)."""
     genes = initial_of(p)
-    start = time.perf_counter()
-    result = evaluate(p, genes, 0)
-    full = time.perf_counter() - start
+    ticks = evaluate(p, genes, 0).ticks
+
+    def full() -> float:
+        start = time.perf_counter()
+        evaluate(p, genes, 0)
+        return time.perf_counter() - start
+
+    def bare() -> float:
+        world = World(p.trace.world, p.trace.ball_start)
+        dt = p.trace.world.control_dt / p.trace.world.substeps
+        start = time.perf_counter()
+        for _ in range(ticks * p.trace.world.substeps):
+            world.space.step(dt)
+        return time.perf_counter() - start
+
+    return best_of(full), best_of(bare), ticks
+
+
+def physics_inside(p: Problem) -> float:
+    """Seconds spent in ``space.step`` during one evaluation (the game ``evaluate`` plays, with
+    each step timed; the timer's own cost, measured on an empty call, taken off), best of 3."""
+    genes = initial_of(p)
+
+    def once() -> float:
+        world = World(p.trace.world, p.trace.ball_start)
+        watch = Stopwatch()
+        world.space.step = watch.wrap("steps", world.space.step)
+        result = run_episode(world, TracePlayer(p.trace), make_controller(p, genes, 0),
+                             p.trace.ticks)
+        empty = watch.wrap("empty", lambda dt: None)
+        for _ in range(result.ticks * p.trace.world.substeps):
+            empty(0.0)
+        return watch.spent["steps"] - watch.spent["empty"]
+
+    return best_of(once)
+
+
+class Stopwatch:
+    """Seconds spent in wrapped calls, by label."""
+
+    def __init__(self) -> None:
+        self.spent: dict[str, float] = {}
+
+    def wrap(self, label: str, call: Callable) -> Callable:
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return call(*args, **kwargs)
+            finally:
+                self.spent[label] = self.spent.get(label, 0.0) + time.perf_counter() - start
+        return timed
+
+
+def tick_breakdown(p: Problem) -> dict[str, float]:
+    """Microseconds per tick of one evaluation: physics, world writes, sensors, nets, n-flops,
+    the rest (the world's and the n-flops' calls timed in the game; the nets timed on the
+    game's sensor readings, as the controller calls them)."""
     world = World(p.trace.world, p.trace.ball_start)
-    dt = p.trace.world.control_dt / p.trace.world.substeps
-    steps = result.ticks * p.trace.world.substeps
+    controller = make_controller(p, initial_of(p), 0)
+    watch, readings = Stopwatch(), []
+    sensors = world.sensors
+    world.sensors = watch.wrap("sensors", lambda: readings.append(sensors()) or readings[-1])
+    world.step = watch.wrap("world", world.step)
+    for flop in (controller.flop5, controller.flop3):
+        name = "advance" if hasattr(flop, "advance") else "step"
+        setattr(flop, name, watch.wrap("n-flops", getattr(flop, name)))
     start = time.perf_counter()
-    for _ in range(steps):
-        world.space.step(dt)
-    return full, time.perf_counter() - start, result.ticks
+    result = run_episode(world, TracePlayer(p.trace), controller, p.trace.ticks)
+    total = time.perf_counter() - start
+    start = time.perf_counter()
+    for reading in readings:
+        forward(p.brain.presence, reading)
+        forward(p.brain.position, reading)
+    nets = time.perf_counter() - start
+    ticks, physics = result.ticks, physics_inside(p) / result.ticks
+    spent = {label: seconds / ticks for label, seconds in watch.spent.items()}
+    per_tick = {"physics": physics, "world writes": spent["world"] - physics,
+                "sensors": spent["sensors"], "nets": nets / ticks, "n-flops": spent["n-flops"]}
+    per_tick["the rest"] = total / result.ticks - sum(per_tick.values())
+    return {name: 1e6 * seconds for name, seconds in per_tick.items()}
+
+
+def random_problem(n_joints: int) -> Problem:
+    """A robot of ``n_joints`` with nets of the right shapes (random weights: a tick costs the
+    same) on an idle trace of 4 s that releases the ball at 1 s."""
+    rng = np.random.default_rng(n_joints)
+    world = WorldConfig(n_joints=n_joints)
+    brain = Brain(timing=init_mlp([n_joints + 3, 24, n_joints], rng),
+                  wave=init_mlp([n_joints, 9, n_joints], rng),
+                  position=init_mlp([3 * n_joints, 24, n_joints], rng),
+                  presence=init_mlp([3 * n_joints, 8, 1], rng))
+    ticks = round(4.0 / world.control_dt)
+    keys = np.zeros(ticks, dtype=np.int8)
+    x = world.segment_width / 2.0 + world.ball_radius + 0.002
+    trace = Trace(keys, keys.copy(), release_tick=60, ball_start=(x, 0.6 * world.robot_height),
+                  producer="bench", world=world)
+    return Problem(trace=trace, brain=brain, controller=ControllerConfig(), seed=0)
+
+
+def tick_cost(n_joints: int) -> float:
+    """Microseconds of one full tick (world and controller, played to the trace's end)."""
+    p = random_problem(n_joints)
+    genes = initial_chromosome(GeneLayout.for_robot(n_joints), p.brain.wave.weights[0],
+                               np.random.default_rng(0))
+
+    def once() -> float:
+        controller = NeuralController(p.brain, genes, p.trace.world, p.controller,
+                                      np.random.default_rng(1))
+        world = World(p.trace.world, p.trace.ball_start)
+        start = time.perf_counter()
+        result = run_episode(world, TracePlayer(p.trace), controller, p.trace.ticks,
+                             stop_at_outcome=False)
+        return (time.perf_counter() - start) / result.ticks
+
+    return 1e6 * best_of(once)
 
 
 def main() -> None:
     p = problem()
-    for compare in ("mean", "stored"):
-        cfg = EvolveConfig(compare=compare)
-        one, two = mutants_per_second(p, 1, cfg), mutants_per_second(p, 2, cfg)
-        print(f"{compare:6s} mutants/s, 1 worker: {one:6.2f}   2 workers: {two:6.2f}   "
-              f"ratio 2/1: {two / one:5.2f}")
     full, bare, ticks = one_evaluation_against_bare_physics(p)
-    print(f"one evaluation: {ticks} ticks in {full:.3f} s; bare physics of those ticks "
-          f"{bare:.3f} s; ratio {full / bare:5.2f}")
+    inside = physics_inside(p)
+    print(f"one evaluation: {ticks} ticks in {full:.3f} s; its physics steps {inside:.3f} s; "
+          f"as many steps of a world at rest {bare:.3f} s")
+    print(f"evaluation/physics ratio: {full / inside:.2f}")
+    print(f"evaluation/physics ratio against a world at rest: {full / bare:.2f}")
+    one, two = (mutants_per_second(p, w, EvolveConfig(children=2)) for w in (1, 2))
+    print(f"mutants/s with --children 2, 1 worker: {one:.2f}, 2 workers: {two:.2f}")
+    print(f"workers 2/1 ratio (children 2): {two / one:.2f}")
+    for compare in ("stored", "mean"):
+        one, two = (mutants_per_second(p, w, EvolveConfig(compare=compare)) for w in (1, 2))
+        print(f"workers 2/1 ratio (children 1, {compare}): {two / one:.2f}   "
+              f"({one:.2f} and {two:.2f} mutants/s)")
+    costs = {n: tick_cost(n) for n in (8, 16, 32)}
+    print("tick cost per joint (8/16/32 joints): "
+          + " ".join(f"{costs[n] / n:.2f}" for n in (8, 16, 32)) + " us")
+    print("tick (8/16/32 joints): " + " ".join(f"{costs[n]:.0f}" for n in (8, 16, 32)) + " us")
+    parts = tick_breakdown(p)
+    print("one tick, us: " + ", ".join(f"{name} {us:.1f}" for name, us in parts.items())
+          + f" (total {sum(parts.values()):.1f})")
 
 
 if __name__ == "__main__":
