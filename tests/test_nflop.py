@@ -114,3 +114,43 @@ def test_outside_neurons_drive_through_input_weights():
     assert touching.argmax() == 2 and touching[2] > 0.9
     with pytest.raises(ValueError, match="shape"):
         NFlop(NFlopConfig(n=5), np.zeros((2, 4)))
+
+
+@pytest.mark.parametrize("n", [5, 3])
+def test_the_scalar_tick_gives_the_batched_ticks_bits(n):
+    """advance_scalar (what a running n-flop does) against advance (numpy), compared with ==
+    on 2,000 random states, drives, K values and noise streams, from calm to saturated."""
+    from anc_cli.brain.nflop import advance, advance_scalar
+
+    cfg, draw = NFlopConfig(n=n), np.random.default_rng(11)
+    for case in range(2000):
+        outputs = draw.uniform(0.0, 1.0, n)
+        drive = draw.normal(0.0, (0.01, 1.0, 30.0)[case % 3], n)
+        k = float(draw.choice([cfg.k_top, cfg.k_low, draw.uniform(-5, 5)]))
+        batched = advance(cfg, outputs, k, drive, np.random.default_rng(case))
+        scalar = advance_scalar(cfg, outputs.tolist(), k, drive.tolist(),
+                                np.random.default_rng(case))
+        assert np.array(scalar).tobytes() == batched.tobytes(), case
+
+
+def test_the_scalar_sigmoid_is_scipys_bit_for_bit():
+    from scipy.special import expit
+
+    from anc_cli.brain.nflop import expit_scalar, sequential_sum
+
+    x = np.concatenate([np.random.default_rng(2).normal(0.0, s, 20000) for s in (1, 10, 300)])
+    assert np.array([expit_scalar(v) for v in x.tolist()]).tobytes() == expit(x).tobytes()
+    assert expit_scalar(-800.0) == expit(-800.0) == 0.0 and expit_scalar(800.0) == 1.0
+    for row in np.random.default_rng(3).uniform(0, 1, (2000, 5)):
+        assert sequential_sum(row.tolist()) == row.sum()
+
+
+def test_a_saturated_net_input_gives_scipys_zero():
+    """A drive so negative that exp overflows in the scalar sigmoid: the same bits as numpy."""
+    from anc_cli.brain.nflop import advance, advance_scalar
+
+    cfg = NFlopConfig(n=3)
+    drive = np.array([-200.0, 0.1, 0.0])
+    batched = advance(cfg, np.full(3, 0.5), cfg.k_low, drive, np.random.default_rng(1))
+    scalar = advance_scalar(cfg, [0.5] * 3, cfg.k_low, drive.tolist(), np.random.default_rng(1))
+    assert np.array(scalar).tobytes() == batched.tobytes() and scalar[0] < 0.5

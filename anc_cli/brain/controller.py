@@ -15,8 +15,9 @@ Per control tick, :meth:`NeuralController.act`:
 5. in state 3 the muscles take the wave generator's output for the timing state.
 
 Both n-flops cycle every tick whatever the stimulus ("burning energy"). Before the 5-flop's
-first cycle ends the robot is straight. Every tick's numbers are kept in :attr:`last`, so a
-recorder can store them. The neuron noise comes from the Generator passed in.
+first cycle ends the robot is straight. Every tick's numbers are kept, and :attr:`last` gives
+them as a :class:`ControllerTick` when a recorder asks (an evaluation never does, and builds
+none). The neuron noise comes from the Generator passed in.
 """
 
 from __future__ import annotations
@@ -93,29 +94,40 @@ class NeuralController:
         self.wave = forward(self.wave_net, self.timing_state)  # changes only with the timing
         self.outputs = np.full(n, 0.5)
         self._straight = np.full(n, 0.5)
-        self.last: ControllerTick | None = None
+        self._seen: tuple | None = None  # this tick's p, q, n-flop outputs, timing, wave
 
     def act(self, world: World) -> np.ndarray:
         sensors = world.sensors()
         p = float(forward(self.brain.presence, sensors)[0])
         q = forward(self.brain.position, sensors)
-        five = self.flop5.step(np.array([1.0, p]), self.rng)
-        three = self.flop3.step(q, self.rng)
+        five, three = self.flop5, self.flop3
+        five.advance(np.array([1.0, p]), self.rng)
+        three.advance(q, self.rng)
         if five.state == WAVE and three.cycle_end and three.state >= 0:
             command = np.eye(3)[three.state]
             self.timing_state = timing.step(self.brain.timing, self.timing_state, command)
             self.wave = forward(self.wave_net, self.timing_state)
-        wave = self.wave
         if five.state == WAVE:
-            self.outputs = wave
+            self.outputs = self.wave
         elif five.state in (DEFAULT, -1):
             self.outputs = self._straight
-        activity = {"presence": p, "position": float(q.sum()), "flop5": five.activity,
-                    "flop3": three.activity, "timing": float(self.timing_state.sum()),
-                    "wave": float(wave.sum())}
-        self.last = ControllerTick(p, q, five.outputs, three.outputs, five.state, three.state,
-                                   self.timing_state, wave, self.outputs, activity)
+        # references only (every one is replaced, never changed in place): no copies here
+        self._seen = (p, q, five.values, three.values, five.state, three.state,
+                      self.timing_state, self.wave, self.outputs)
         return self.outputs
+
+    @property
+    def last(self) -> ControllerTick | None:
+        """Everything the controller computed in the last tick (None before the first)."""
+        if self._seen is None:
+            return None
+        p, q, five, three, behaviour, command, timing_state, wave, outputs = self._seen
+        five, three = np.array(five), np.array(three)
+        activity = {"presence": p, "position": float(q.sum()), "flop5": float(five.sum()),
+                    "flop3": float(three.sum()), "timing": float(timing_state.sum()),
+                    "wave": float(wave.sum())}
+        return ControllerTick(p, q, five, three, behaviour, command, timing_state, wave,
+                              outputs, activity)
 
 
 def _flop(n: int, period: int) -> NFlopConfig:

@@ -20,11 +20,17 @@ cycle the winner is latched: it is the n-flop's *state* for the whole next cycle
 One small discrete step used to oscillate: synchronous updates with the full leak (a neuron
 jumping straight to its target) make all neurons fall and rise together. Ten substeps per tick
 with tau = 1 tick follow the continuous dynamics instead.
+
+A running :class:`NFlop` ticks in scalar arithmetic (:func:`advance_scalar`): for 3 or 5
+neurons numpy's per-call cost is most of the work. It does the operations of :func:`advance`
+(which batches many n-flops for statistics) in the same order, so it gives the same bits
+(``tests/test_nflop.py`` checks ``==`` on random inputs).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +93,48 @@ def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
     return outputs
 
 
+def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list[float],
+                   rng: np.random.Generator) -> list[float]:
+    """:func:`advance` for one n-flop in Python floats: the same noise draw, then per substep
+    ``net_i = ((K + drive_i) + kick_i + y_i) - sum_j y_j`` and
+    ``y_i + rate * (expit(gain * net_i) - y_i)``, the sum taken left to right as numpy takes
+    it for fewer than 8 numbers (:func:`sequential_sum`) and the sigmoid written out as
+    :func:`expit_scalar` computes it (``-gain * x`` is ``-(gain * x)`` to the bit)."""
+    rate = 1.0 / (cfg.tau * cfg.substeps)
+    noise = rng.normal(0.0, cfg.noise_std * np.sqrt(rate), size=(cfg.substeps, len(outputs)))
+    excitation = [k + d for d in drive]
+    minus_gain, exp = -cfg.gain, math.exp
+    for kick in noise.tolist():
+        total = outputs[0]
+        for value in outputs[1:]:
+            total += value
+        try:  # inlined: a call per neuron and substep would be a third of the tick
+            outputs = [y + rate * (1.0 / (1.0 + exp(minus_gain * ((e + z + y) - total))) - y)
+                       for e, z, y in zip(excitation, kick, outputs, strict=True)]
+        except OverflowError:  # a net input so negative that exp overflows: expit gives 0
+            outputs = [y + rate * (expit_scalar(-minus_gain * ((e + z + y) - total)) - y)
+                       for e, z, y in zip(excitation, kick, outputs, strict=True)]
+    return outputs
+
+
+def sequential_sum(values: list[float]) -> float:
+    """Left to right, as numpy sums fewer than 8 numbers (Python's own ``sum`` of floats is
+    compensated from 3.12 on, and would give other bits)."""
+    total = values[0]
+    for value in values[1:]:
+        total += value
+    return total
+
+
+def expit_scalar(x: float) -> float:
+    """scipy's ``expit`` for one float, bit for bit: 1 / (1 + exp(-x)); 0 where exp(-x)
+    overflows, as scipy's gives."""
+    try:
+        return 1.0 / (1.0 + math.exp(-x))
+    except OverflowError:
+        return 0.0
+
+
 def winner_of(outputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The index of the largest output and whether it is a settled one-winner state."""
     return np.argmax(outputs, axis=-1), winner_take_all(outputs, WIN_ABOVE, LOSE_BELOW)
@@ -119,10 +167,21 @@ class NFlop:
                              f"got {input_weights.shape}")
         self.cfg = cfg
         self.input_weights = input_weights
-        self.outputs = np.full(cfg.n, 0.5)
+        self.values = [0.5] * cfg.n  # the neuron outputs, as Python floats
         self.tick = 0
         self.state = -1
         self.settled = False
+        self.cycle_end = False  # the last tick completed a cycle
+
+    @property
+    def outputs(self) -> np.ndarray:
+        """The neuron outputs (n,)."""
+        return np.array(self.values)
+
+    @property
+    def activity(self) -> float:
+        """The sum of the outputs: the energy bookkeeping of SPEC §5."""
+        return float(self.outputs.sum())
 
     def drive(self, inputs: np.ndarray | float) -> np.ndarray:
         """The drive (n,) of each neuron from the outside inputs."""
@@ -130,20 +189,26 @@ class NFlop:
             return np.asarray(inputs, dtype=float) @ self.input_weights
         return np.broadcast_to(np.asarray(inputs, dtype=float), (self.cfg.n,))
 
-    def step(self, inputs: np.ndarray | float, rng: np.random.Generator) -> NFlopTick:
-        """Advance one tick with the outside ``inputs``; the neuron noise comes from ``rng``."""
+    def advance(self, inputs: np.ndarray | float, rng: np.random.Generator) -> bool:
+        """Advance one tick with the outside ``inputs`` (the neuron noise from ``rng``); True
+        when it completed a cycle and latched a new state."""
         cycle_tick = self.tick % self.cfg.period
-        k = self.cfg.k_at(cycle_tick)
-        drive = self.drive(inputs)
-        self.outputs = advance(self.cfg, self.outputs, k, drive, rng)
+        drive = self.drive(inputs).tolist()
+        self.values = advance_scalar(self.cfg, self.values, self.cfg.k_at(cycle_tick), drive,
+                                     rng)
         self.tick += 1
-        cycle_end = cycle_tick == self.cfg.period - 1
-        if cycle_end:
+        self.cycle_end = cycle_tick == self.cfg.period - 1
+        if self.cycle_end:
             winner, settled = winner_of(self.outputs)
             self.state, self.settled = int(winner), bool(settled)
-        return NFlopTick(outputs=self.outputs.copy(), k=k, state=self.state,
-                         settled=self.settled, cycle_end=cycle_end,
-                         activity=float(self.outputs.sum()))
+        return self.cycle_end
+
+    def step(self, inputs: np.ndarray | float, rng: np.random.Generator) -> NFlopTick:
+        """:meth:`advance`, and what the tick did."""
+        k = self.cfg.k_at(self.tick % self.cfg.period)
+        self.advance(inputs, rng)
+        return NFlopTick(outputs=self.outputs, k=k, state=self.state, settled=self.settled,
+                         cycle_end=self.cycle_end, activity=self.activity)
 
 
 def run_cycles(cfg: NFlopConfig, cycles: int, rng: np.random.Generator, flops: int = 1,
