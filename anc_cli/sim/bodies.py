@@ -8,16 +8,20 @@ bends the segment above the joint toward the partner.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pymunk
+import pymunk.batch
 
 from anc_cli.config import WorldConfig
 
 FLOOR, SIDES, ROBOT, WALL, BALL = (1 << k for k in range(5))
 EVERYTHING = 0xFFFFFFFF
 ROBOT_GROUP, WALL_GROUP = 1, 2
+
+
+_SET_FORCE = pymunk.Body.force.fset  # the property's own setter: pymunk's attribute hook skipped
 
 
 @dataclass
@@ -33,22 +37,30 @@ class Chain:
     pivots: list[pymunk.PivotJoint]
     muscles: list[pymunk.GearJoint]
     facing: int
+    written: np.ndarray = field(init=False)  # the phases' bits as last written (0.0 at first)
+
+    def __post_init__(self) -> None:
+        self.written = np.zeros(len(self.muscles), dtype=np.int64)  # a new GearJoint's phase
 
     def set_targets(self, targets_rad: np.ndarray) -> None:
-        """Drive each joint toward its target relative angle (radians, positive toward partner)."""
-        sign = -self.facing
-        for muscle, target in zip(self.muscles, targets_rad, strict=True):
-            muscle.phase = sign * float(target)
+        """Drive each joint toward its target relative angle (radians, positive toward partner).
+
+        Only the phases that changed, to the bit, are written: a held posture changes none, and
+        rewriting a phase with its own value does nothing (no body of ours ever sleeps)."""
+        phases = -self.facing * np.asarray(targets_rad, dtype=float)
+        bits = phases.view(np.int64)
+        changed = np.flatnonzero(bits != self.written).tolist()
+        if changed:
+            values = phases.tolist()
+            for joint in changed:
+                self.muscles[joint].phase = values[joint]
+            self.written = bits.copy()
 
     def joint_angles(self) -> np.ndarray:
         """Measured relative joint angles, radians, shape (n,), positive toward the partner."""
         lower = [self.base, *self.segments[:-1]]
         return np.array([-self.facing * (b.angle - a.angle)
                          for a, b in zip(lower, self.segments, strict=True)])
-
-    def poses(self) -> np.ndarray:
-        """Segment centre x, y (m) and angle (rad), shape (n, 3)."""
-        return np.array([(b.position.x, b.position.y, b.angle) for b in self.segments])
 
     def joint_separation(self) -> float:
         """Largest distance between the two anchors of any pivot, m."""
@@ -134,6 +146,39 @@ class Foot:
     def compression(self, cfg: WorldConfig) -> float:
         """How far the foot has been pushed back from its groove's inner end, m (0 ... groove)."""
         return self.foot.position.x - (self.base.position.x - cfg.groove_length / 2.0)
+
+    def push(self, force_x: float) -> None:
+        """Apply a horizontal force (N) to the foot for the next physics step (pymunk clears a
+        body's force after every step)."""
+        _SET_FORCE(self.foot, (force_x, 0.0))
+
+
+class PoseReader:
+    """The centre x, y (m) and angle (rad) of chosen bodies, read from pymunk in one batch call
+    (``pymunk.batch``) instead of three property reads a body: the same doubles."""
+
+    FIELDS = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.ANGLE
+
+    def __init__(self, space: pymunk.Space, bodies: list[pymunk.Body]) -> None:
+        self.space, self._buffer = space, pymunk.batch.Buffer()
+        pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.BODY_ID, self._buffer)
+        order = list(memoryview(self._buffer.int_buf()).cast("P"))  # the space's body order
+        self._count = len(order)
+        layout = pymunk.batch.get_body_layout(self.FIELDS)
+        x = layout[pymunk.batch.BodyFields.POSITION][0]
+        angle = layout[pymunk.batch.BodyFields.ANGLE][0]
+        self._rows = np.array([order.index(body.id) for body in bodies])[:, None]
+        self._columns = np.array([x, x + 1, angle])[None, :]
+        self._stride = layout.float_stride
+
+    def poses(self) -> np.ndarray:
+        """Shape (len(bodies), 3): x, y, angle of each chosen body, in the order given."""
+        self._buffer.clear()
+        pymunk.batch.get_space_bodies(self.space, self.FIELDS, self._buffer)
+        records = np.frombuffer(self._buffer.float_buf(), dtype=float)
+        if records.size != self._count * self._stride:
+            raise RuntimeError("bodies were added to or removed from the space")
+        return records.reshape(self._count, self._stride)[self._rows, self._columns]
 
 
 def add_wall(space: pymunk.Space, cfg: WorldConfig) -> tuple[Chain, Foot]:

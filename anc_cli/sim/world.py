@@ -19,7 +19,15 @@ import numpy as np
 
 from anc_cli.config import WorldConfig
 from anc_cli.sim import game
-from anc_cli.sim.bodies import add_arena, add_ball, add_robot, add_wall, hold, new_space
+from anc_cli.sim.bodies import (
+    PoseReader,
+    add_arena,
+    add_ball,
+    add_robot,
+    add_wall,
+    hold,
+    new_space,
+)
 from anc_cli.sim.sensors import local_offsets, readings, sensor_points
 from anc_cli.sim.wall import (
     IDLE,
@@ -58,7 +66,13 @@ class World:
         self._alpha = math.radians(cfg.alpha_deg)
         self._dt = cfg.control_dt / cfg.substeps
         self._sensor_offsets = local_offsets(cfg, self.robot.facing)
-        self._poses_tick, self._poses = -1, np.zeros((cfg.n_joints, 3))
+        # every chain segment and the ball, read in one batch call once a tick (see _poses)
+        self._reader = PoseReader(self.space, [*self.robot.segments, *self.wall.segments,
+                                               self.ball])
+        self._poses_tick, self._poses = -1, np.zeros((cfg.n_joints + cfg.wall_joints + 1, 3))
+        self._commanded: bytes | None = None  # the muscle commands whose targets are set
+        self._bulge_set: tuple[float, float] | None = None  # the bulge whose targets are set
+        self._base_vx: float | None = None  # the base velocity last set
 
     # ------------------------------------------------------------------ acting
     def release(self) -> None:
@@ -69,20 +83,43 @@ class World:
             self.release_tick = self.tick
 
     def step(self, outputs: np.ndarray, action: HumanAction = IDLE) -> None:
-        """Advance one control tick with muscle outputs ``outputs`` (n_joints,) in [0, 1]."""
-        u = np.clip(np.nan_to_num(np.asarray(outputs, dtype=float), nan=0.5), 0.0, 1.0)
-        self.robot.set_targets(self._alpha * (2.0 * u - 1.0))
+        """Advance one control tick with muscle outputs ``outputs`` (n_joints,) in [0, 1].
+
+        What did not change since the last tick is not written again (the same commands, the
+        same bulge, the same base speed set the same values): the physics is the same, bit for
+        bit, and a held posture costs no writes."""
+        self._set_robot(outputs)
         self.bulge.advance(action.bend, self.cfg)
-        self.wall.set_targets(self._alpha * self.bulge.targets(self.cfg))
+        self._set_wall()
         base, foot = self.foot.base, self.foot.foot
         base_vx = base_velocity(action.move, base.position.x, self.cfg)
-        base.velocity = (base_vx, 0.0)
-        for _ in range(self.cfg.substeps):
-            foot.force = (foot_force(foot.velocity.x, base_vx, self.cfg), 0.0)
-            self.space.step(self._dt)
+        if base_vx != self._base_vx:
+            base.velocity = (base_vx, 0.0)
+            self._base_vx = base_vx
+        cfg, step, dt = self.cfg, self.space.step, self._dt
+        for _ in range(cfg.substeps):
+            self.foot.push(foot_force(foot.velocity.x, base_vx, cfg))
+            step(dt)
         self.tick += 1
         if self.released and self.outcome is None:
             self.outcome = game.outcome(self.ball.position.y, self.robot_top(), self.cfg)
+
+    def _set_robot(self, outputs: np.ndarray) -> None:
+        """The muscles' targets alpha (2u - 1) from the commands u (NaN read as 0.5, clipped
+        to [0, 1]), unless they are the last tick's to the bit."""
+        commands = np.asarray(outputs, dtype=float)
+        key = commands.tobytes()
+        if key != self._commanded:
+            u = np.clip(np.nan_to_num(commands, nan=0.5), 0.0, 1.0)
+            self.robot.set_targets(self._alpha * (2.0 * u - 1.0))
+            self._commanded = key
+
+    def _set_wall(self) -> None:
+        """The wall's targets from its bulge, unless the bulge is where and as big as it was."""
+        shape = (self.bulge.center, self.bulge.size)
+        if shape != self._bulge_set:
+            self.wall.set_targets(self._alpha * self.bulge.targets(self.cfg))
+            self._bulge_set = shape
 
     # ------------------------------------------------------------------ reading
     @property
@@ -104,7 +141,7 @@ class World:
 
     def ball_position(self) -> np.ndarray:
         """Ball centre, m, shape (2,)."""
-        return np.array(self.ball.position)
+        return self._all_poses()[-1, :2].copy()
 
     def ball_velocity(self) -> np.ndarray:
         """Ball velocity, m/s, shape (2,)."""
@@ -119,21 +156,30 @@ class World:
         """World positions of the robot's sensors, m, shape (3n, 2)."""
         return sensor_points(self._robot_poses(), self._sensor_offsets)
 
-    def _robot_poses(self) -> np.ndarray:
-        """The robot's poses, read from pymunk once per tick (sensors, top and recorder share
-        them; nothing moves between two steps)."""
+    def _all_poses(self) -> np.ndarray:
+        """Robot segments, wall segments and ball: x, y, angle, read from pymunk once a tick
+        (sensors, the top, the ball and the recorder share them; nothing moves between two
+        steps); :meth:`place_ball` reads them afresh."""
         if self._poses_tick != self.tick:
-            self._poses = self.robot.poses()
+            self._poses = self._reader.poses()
             self._poses_tick = self.tick
         return self._poses
 
+    def place_ball(self, centre: np.ndarray) -> None:
+        """Put the ball's centre at ``centre`` (m) by hand, between two steps."""
+        self.ball.position = (float(centre[0]), float(centre[1]))
+        self._poses_tick = -1
+
+    def _robot_poses(self) -> np.ndarray:
+        return self._all_poses()[:self.cfg.n_joints]
+
     def robot_poses(self) -> np.ndarray:
         """Robot segment centres and angles, shape (n_joints, 3): x, y (m), angle (rad)."""
-        return self._robot_poses()
+        return self._robot_poses().copy()
 
     def wall_poses(self) -> np.ndarray:
         """Wall segment centres and angles, shape (wall_joints, 3)."""
-        return self.wall.poses()
+        return self._all_poses()[self.cfg.n_joints:-1].copy()
 
     def robot_top(self) -> float:
         """Height of the robot's top: the highest end of its segment axes, m."""

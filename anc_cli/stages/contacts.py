@@ -124,7 +124,7 @@ def posed_contacts(cfg: WorldConfig, recipe: ContactRecipe, rng: np.random.Gener
             if centre is None or centre[1] < cfg.ball_radius + recipe.contact_gap_m:
                 continue  # trapped in a fold, or the ball would be on the floor
             gap = float(np.min(surface_gap(world.robot_poses(), centre, cfg)))
-            world.ball.position = tuple(centre)
+            world.place_ball(centre)
             reading = world.sensors()
             if gap <= recipe.contact_gap_m and reading.max() > 0.0:
                 sensors.append(reading)
