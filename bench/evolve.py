@@ -18,7 +18,7 @@
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -39,7 +39,7 @@ from anc_cli.sim.world import World
 from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 
 ROOT = Path(__file__).parent.parent
-EVALUATIONS = 12
+EVALUATIONS = 24
 REPEATS = 3  # timings are the best of this many
 
 
@@ -53,15 +53,20 @@ def best_of(measure: Callable[[], float], repeats: int = REPEATS) -> float:
 
 
 def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
+    """The first ``EVALUATIONS`` mutants of a run, per second (the best of 2 runs)."""
     genes = initial_of(p)
     state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
     widths = cfg.widths(layout_of(p))
     with Evaluator(p, workers) as evaluator:
         evaluator.map(HillClimber(cfg, state, 0, widths).ask())  # warm the pool up
-        start = time.perf_counter()
-        climber = HillClimber(cfg, dataclasses.replace(state), 0, widths)
-        run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
-        return EVALUATIONS / (time.perf_counter() - start)
+
+        def seconds() -> float:
+            start = time.perf_counter()
+            climber = HillClimber(cfg, copy.deepcopy(state), 0, widths)
+            run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
+            return time.perf_counter() - start
+
+        return EVALUATIONS / best_of(seconds, 2)
 
 
 def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:

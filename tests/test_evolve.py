@@ -272,6 +272,29 @@ def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path, 
     assert read_evolution(tmp_path / "w1.h5").evolve.children == children
 
 
+@pytest.mark.parametrize("children", [1, 2])
+def test_a_run_resumed_on_two_workers_equals_one_serial_run(runner, short_trace, tmp_path,
+                                                            children):
+    """Two legs with a pool (the second resumes a parent that is no longer the initial one:
+    the workers must not take its games for guesses made from an older parent) end where one
+    leg with one worker does; the run must have accepted mutants in both legs."""
+    legs = tmp_path / "legs.h5"
+    for budget, more in (("6", []), ("14", ["--resume"])):
+        result = runner.invoke(app, evolve_args(short_trace, legs, "--evaluations", budget,
+                                                "--seed", "6", "--children", str(children),
+                                                "--workers", "2", *more))
+        assert result.exit_code == 0, result.output
+        if not more:
+            assert json.loads(result.stdout)["accepted"] >= 1
+    serial = tmp_path / "serial.h5"
+    assert runner.invoke(app, evolve_args(short_trace, serial, "--evaluations", "14", "--seed",
+                                          "6", "--children", str(children), "--workers",
+                                          "1")).exit_code == 0
+    assert same_run(legs, serial)
+    history = read_evolution(serial).state.history_evaluation
+    assert any(index > 6 for index in history), "the test needs an acceptance in the 2nd leg"
+
+
 def test_a_mean_run_replays_to_its_stored_fitness(runner, short_trace, tmp_path):
     out = tmp_path / "m.h5"
     result = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "10",

@@ -91,6 +91,7 @@ class Candidate:
     genes: np.ndarray
     noise: int  # the noise stream it runs with
     parent: bool = False
+    version: int = 0  # the parent it was asked from: the run's count of accepted mutations
 
 
 class HillClimber:
@@ -106,12 +107,13 @@ class HillClimber:
     def ask(self, ahead: int = 0) -> list[Candidate]:
         """Generation ``ahead`` after the current one, from the current parent: its mutants,
         then ("mean") the parent itself with the same noise."""
-        cfg, parent = self.cfg, self.state.parent
+        cfg, parent, version = self.cfg, self.state.parent, self.state.accepted
         first = self.state.evaluations + 1 + ahead * cfg.children
         batch = [Candidate(i, parent + mutation(self.widths, cfg, self.seed, i),
-                           noise_index(i, cfg)) for i in range(first, first + cfg.children)]
+                           noise_index(i, cfg), version=version)
+                 for i in range(first, first + cfg.children)]
         if cfg.replays_parent:
-            batch.append(Candidate(first, parent, first, parent=True))
+            batch.append(Candidate(first, parent, first, parent=True, version=version))
         return batch
 
     def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool:

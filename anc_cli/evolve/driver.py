@@ -1,18 +1,22 @@
 """Running a climber: evaluators (in-process or a pool of worker processes) and the run loop.
 
-:func:`run` drives a climber with an evaluator. With more workers than one generation's games
-it evaluates the next generations speculatively, as if the parent were kept; once a mutant is
-accepted, the speculative ones made from the old parent are thrown away and asked again, so the
-result is the serial one.
+:func:`run` drives a climber with an evaluator, one generation told at a time, in order, with
+the stop rules checked after each: the serial run. With a pool it keeps the next generations in
+flight as well (as if the parent were kept, :func:`depth` of them), so no worker waits for the
+slowest game of a generation; once a mutant is accepted, the generations in flight were made
+from the old parent and are thrown away, and the next ones are asked again. So the result does
+not depend on the number of workers.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import signal
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from collections import deque
+from collections.abc import Callable
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 
 from anc_cli.evolve.climber import Candidate, ClimbState, HillClimber, StopRule
 from anc_cli.evolve.fitness import Evaluation, Problem, evaluate
@@ -24,18 +28,32 @@ class Evaluator:
     def __init__(self, problem: Problem, workers: int = 1) -> None:
         self.problem, self.workers = problem, max(1, workers)
         self._pool: Executor | None = None
+        context = multiprocessing.get_context()
+        self._version = context.Value("q", 0, lock=False)  # the parent the run is at
         if self.workers > 1:
-            self._pool = ProcessPoolExecutor(self.workers, initializer=_init_worker,
-                                             initargs=(problem,))
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=context,
+                                             initializer=_init_worker,
+                                             initargs=(problem, self._version))
+
+    def supersede(self, version: int) -> None:
+        """The run is at parent ``version`` now: games asked from an older one are abandoned
+        where they stand (a worker checks every :data:`CHECK_EVERY` ticks)."""
+        self._version.value = version
+
+    def submit(self, candidates: list[Candidate]) -> Running:
+        """Start evaluating ``candidates`` (in-process: when their results are asked for)."""
+        if self._pool is None:
+            return Running(self.problem, candidates, None)
+        return Running(self.problem, candidates,
+                       [self._pool.submit(_evaluate_in_worker, c) for c in candidates])
 
     def map(self, candidates: list[Candidate]) -> list[Evaluation]:
-        if self._pool is None:
-            return [_evaluated(self.problem, c) for c in candidates]
-        futures = [self._pool.submit(_evaluate_in_worker, c) for c in candidates]
-        return [f.result() for f in futures]
+        """The evaluations of ``candidates``, in their order."""
+        return self.submit(candidates).results()
 
     def close(self) -> None:
         if self._pool is not None:
+            self._version.value = -1  # no game is wanted any more
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
@@ -46,25 +64,64 @@ class Evaluator:
         self.close()
 
 
+class Running:
+    """One generation's games, started; :meth:`results` waits for them, in candidate order."""
+
+    def __init__(self, problem: Problem, candidates: list[Candidate],
+                 futures: list[Future] | None) -> None:
+        self.problem, self.candidates, self.futures = problem, candidates, futures
+
+    def results(self) -> list[Evaluation]:
+        if self.futures is None:
+            return [_evaluated(self.problem, c) for c in self.candidates]
+        results = [f.result() for f in self.futures]
+        if any(r is None for r in results):
+            raise RuntimeError("a game still wanted was abandoned")  # a bug, never bad input
+        return results
+
+    def cancel(self) -> None:
+        """Not wanted any more: games not started are dropped (started ones run out)."""
+        for future in self.futures or ():
+            future.cancel()
+
+
+CHECK_EVERY = 30  # ticks between a worker's looks at the run's parent (0.5 s of game time)
 _WORKER_PROBLEM: Problem | None = None
+_WORKER_VERSION = None  # the run's parent version, shared with the driver
 
 
-def _init_worker(problem: Problem) -> None:
+class Superseded(Exception):
+    """The game's parent was replaced: its result is not wanted."""
+
+
+def _init_worker(problem: Problem, version) -> None:
     """Keep the problem; leave Ctrl-C to the parent (which checkpoints and stops the pool)."""
-    global _WORKER_PROBLEM
-    _WORKER_PROBLEM = problem
+    global _WORKER_PROBLEM, _WORKER_VERSION
+    _WORKER_PROBLEM, _WORKER_VERSION = problem, version
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _evaluated(problem: Problem, candidate: Candidate) -> Evaluation:
+def _evaluated(problem: Problem, candidate: Candidate, on_tick=None) -> Evaluation:
     """A candidate's evaluation, under its noise, labelled with its own index."""
-    return dataclasses.replace(evaluate(problem, candidate.genes, candidate.noise),
+    return dataclasses.replace(evaluate(problem, candidate.genes, candidate.noise, on_tick),
                                index=candidate.index)
 
 
-def _evaluate_in_worker(candidate: Candidate) -> Evaluation:
-    assert _WORKER_PROBLEM is not None
-    return _evaluated(_WORKER_PROBLEM, candidate)
+def _evaluate_in_worker(candidate: Candidate) -> Evaluation | None:
+    """The evaluation, or None if the run moved to another parent while it played (a
+    look-ahead game whose generation will never be told: the watch reads, never changes, the
+    game, so every game played to its end is the one the serial run plays)."""
+    assert _WORKER_PROBLEM is not None and _WORKER_VERSION is not None
+    version = _WORKER_VERSION
+
+    def still_wanted(world, outputs, action) -> None:
+        if world.tick % CHECK_EVERY == 0 and version.value != candidate.version:
+            raise Superseded
+
+    try:
+        return _evaluated(_WORKER_PROBLEM, candidate, still_wanted)
+    except Superseded:
+        return None
 
 
 Checkpoint = Callable[[ClimbState, float, bool], None]
@@ -79,39 +136,50 @@ def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
     resumed run). The checkpoint is written every ``checkpoint_every_s`` and at the end."""
     began = time.monotonic() - elapsed_s
     last_checkpoint = time.monotonic()
-    lookahead = max(1, evaluator.workers // (climber.cfg.children + climber.cfg.replays_parent))
     replays_parent = climber.cfg.replays_parent
-    while not (reasons := stop.reasons(climber.state, time.monotonic() - began,
-                                       replays_parent)):
-        for _ in _generations(climber, evaluator, lookahead, stop):
+    ahead = depth(evaluator.workers, climber.cfg.children + replays_parent)
+    flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
+    evaluator.supersede(climber.state.accepted)  # a resumed run starts at its own parent
+    try:
+        while not (reasons := stop.reasons(climber.state, time.monotonic() - began,
+                                           replays_parent)):
+            while len(flight) < min(ahead, _generations_left(climber, stop)):
+                flight.append(evaluator.submit(climber.ask(len(flight))))
+            generation = flight.popleft()
+            if climber.tell(generation.candidates, generation.results()):
+                evaluator.supersede(climber.state.accepted)
+                _drop(flight)  # made from the old parent
             if on_generation is not None:
                 on_generation(climber.state, time.monotonic() - began)
-        if checkpoint is not None and time.monotonic() - last_checkpoint >= checkpoint_every_s:
-            checkpoint(climber.state, time.monotonic() - began, False)
-            last_checkpoint = time.monotonic()
+            if checkpoint is not None and \
+                    time.monotonic() - last_checkpoint >= checkpoint_every_s:
+                checkpoint(climber.state, time.monotonic() - began, False)
+                last_checkpoint = time.monotonic()
+    finally:
+        _drop(flight)
     if checkpoint is not None:
         checkpoint(climber.state, time.monotonic() - began, True)
     return reasons
 
 
-def _generations(climber: HillClimber, evaluator: Evaluator, lookahead: int,
-                 stop: StopRule) -> Iterator[None]:
-    """Evaluate up to ``lookahead`` generations at once (as if the parent were kept), then tell
-    them in order until one is accepted or a count budget is reached."""
-    batches = [climber.ask(ahead) for ahead in range(_within_budget(climber, lookahead, stop))]
-    results = evaluator.map([c for batch in batches for c in batch])
-    at = 0
-    for batch in batches:
-        changed = climber.tell(batch, results[at:at + len(batch)])
-        at += len(batch)
-        yield
-        if changed:
-            return
+def depth(workers: int, games: int) -> int:
+    """Generations kept in flight: one for a single worker (nothing is guessed); else enough
+    that every worker has a game, and one more, so that a worker whose game of the oldest
+    generation ended early starts a game of the next rather than waiting for the slowest. A
+    guess made from a parent that is then replaced is abandoned within ``CHECK_EVERY`` ticks,
+    so it costs a worker's idle time and little more."""
+    return 1 if workers <= 1 else -(-workers // games) + 1
 
 
-def _within_budget(climber: HillClimber, lookahead: int, stop: StopRule) -> int:
-    """No more generations than an evaluations budget leaves (so runs stop at the same place)."""
+def _drop(flight: deque[Running]) -> None:
+    while flight:
+        flight.popleft().cancel()
+
+
+def _generations_left(climber: HillClimber, stop: StopRule) -> int:
+    """No more generations than an evaluations budget leaves (so runs stop at the same place);
+    at least one."""
     if stop.evaluations is None:
-        return lookahead
+        return 1 << 30
     left = stop.evaluations - climber.state.evaluations
-    return max(1, min(lookahead, -(-left // climber.cfg.children)))
+    return max(1, -(-left // climber.cfg.children))

@@ -17,8 +17,8 @@ from anc_cli.brain.controller import Brain, NeuralController
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.seeding import run_stream
-from anc_cli.sim.episode import EpisodeResult, play_trace
-from anc_cli.sim.game import WON, exit_height
+from anc_cli.sim.episode import OnTick, play_trace
+from anc_cli.sim.game import WON, EpisodeResult, exit_height
 from anc_cli.sim.trace import Trace
 
 MAX_BEND = 0.5  # the most wave activity a robot can have: every |u - 0.5| at its limit
@@ -90,9 +90,11 @@ def make_controller(problem: Problem, genes: np.ndarray, index: int,
                             run_stream(problem.seed, noise, index))
 
 
-def evaluate(problem: Problem, genes: np.ndarray, index: int) -> Evaluation:
-    """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise."""
-    return _played(problem, make_controller(problem, genes, index), index)
+def evaluate(problem: Problem, genes: np.ndarray, index: int,
+             on_tick: OnTick | None = None) -> Evaluation:
+    """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise
+    (``on_tick`` watches every tick; it may raise to abandon the game)."""
+    return _played(problem, make_controller(problem, genes, index), index, on_tick)
 
 
 def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation:
@@ -112,8 +114,9 @@ def bending_saved(trace: Trace, result: EpisodeResult) -> float:
     return most - result.wave_activity * (result.ticks - result.release_tick) * dt
 
 
-def _played(problem: Problem, controller: NeuralController, index: int) -> Evaluation:
-    result = play_trace(problem.trace, controller)
+def _played(problem: Problem, controller: NeuralController, index: int,
+            on_tick: OnTick | None = None) -> Evaluation:
+    result = play_trace(problem.trace, controller, on_tick)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
                       bending_saved_s=bending_saved(problem.trace, result),
