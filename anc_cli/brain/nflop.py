@@ -110,7 +110,7 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
             total += value
         try:  # inlined: a call per neuron and substep would be a third of the tick
             outputs = [y + rate * (1.0 / (1.0 + exp(minus_gain * ((e + z + y) - total))) - y)
-                       for e, z, y in zip(excitation, kick, outputs, strict=True)]
+                       for e, z, y in zip(excitation, kick, outputs)]  # noqa: B905 (n each)
         except OverflowError:  # a net input so negative that exp overflows: expit gives 0
             outputs = [y + rate * (expit_scalar(-minus_gain * ((e + z + y) - total)) - y)
                        for e, z, y in zip(excitation, kick, outputs, strict=True)]

@@ -8,6 +8,7 @@ replayed in that world. Traces are read and written by :mod:`anc_cli.store.trace
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -39,7 +40,13 @@ class Trace:
         return self.ticks * self.world.control_dt
 
     def action(self, tick: int) -> HumanAction:
-        return HumanAction(int(self.move[tick]), int(self.bend[tick]))
+        return self.actions[tick]
+
+    @cached_property
+    def actions(self) -> list[HumanAction]:
+        """Every tick's keys, made once (the nine possible actions, shared)."""
+        table = {(m, b): HumanAction(m, b) for m in (-1, 0, 1) for b in (-1, 0, 1)}
+        return [table[keys] for keys in zip(self.move.tolist(), self.bend.tolist(), strict=True)]
 
 
 class TracePlayer:

@@ -28,7 +28,7 @@ from anc_cli.sim.bodies import (
     hold,
     new_space,
 )
-from anc_cli.sim.sensors import local_offsets, readings, sensor_points
+from anc_cli.sim.sensors import local_offsets, readings_of, sensor_points
 from anc_cli.sim.wall import (
     IDLE,
     Bulge,
@@ -102,7 +102,18 @@ class World:
             step(dt)
         self.tick += 1
         if self.released and self.outcome is None:
-            self.outcome = game.outcome(self.ball.position.y, self.robot_top(), self.cfg)
+            self.outcome = game.outcome(*self._judged_heights(), self.cfg)
+
+    def _judged_heights(self) -> tuple[float, float]:
+        """The ball's height and the robot's top, as the game judges them (game.outcome). While
+        the ball's lowest point is not above the top segment's centre, which the robot's top
+        never is below, that centre judges the ball as the top would (not out), and the top
+        is not computed."""
+        poses = self._all_poses()
+        ball_y, top_centre = float(poses[-1, 1]), float(poses[self.cfg.n_joints - 1, 1])
+        if ball_y - self.cfg.ball_radius <= top_centre:
+            return ball_y, top_centre
+        return ball_y, self.robot_top()
 
     def _set_robot(self, outputs: np.ndarray) -> None:
         """The muscles' targets alpha (2u - 1) from the commands u (NaN read as 0.5, clipped
@@ -149,8 +160,9 @@ class World:
 
     def sensors(self) -> np.ndarray:
         """The robot's 3n touch readings in [0, 1], bottom to top."""
-        points = sensor_points(self._robot_poses(), self._sensor_offsets)
-        return readings(points, self.ball_position(), self.cfg.ball_radius, self.cfg.sensor_range)
+        poses = self._all_poses()
+        return readings_of(poses[:self.cfg.n_joints], self._sensor_offsets, poses[-1, :2],
+                           self.cfg.ball_radius, self.cfg.sensor_range)
 
     def sensor_points(self) -> np.ndarray:
         """World positions of the robot's sensors, m, shape (3n, 2)."""
