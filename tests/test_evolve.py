@@ -401,6 +401,47 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(runner, short_trace, t
     assert read_artefact(killed).meta["done"]
 
 
+def _children(pid: int) -> set[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.add(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """Running (not gone, not a zombie waiting to be reaped)."""
+    try:
+        return (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal: Linux")
+def test_a_run_killed_with_sigkill_leaves_no_worker_behind(short_trace, tmp_path):
+    command = [sys.executable, "-m", "anc_cli", *evolve_args(short_trace, tmp_path / "k.h5",
+                                                             "--evaluations", "400",
+                                                             "--workers", "2")]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, workers = time.monotonic() + 60, set()
+    while time.monotonic() < deadline and len(workers) < 2:
+        workers = {pid for pid in _children(process.pid) if _alive(pid)}
+        time.sleep(0.05)
+    assert len(workers) == 2, "the run should have started its two workers"
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(_alive(pid) for pid in workers):
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in workers)
+
+
 # ------------------------------------------------------------------ bad input
 def one_error_line(result) -> str:
     assert result.exit_code == 2, result.output

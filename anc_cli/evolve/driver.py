@@ -10,9 +10,12 @@ not depend on the number of workers.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import multiprocessing
+import os
 import signal
+import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -33,7 +36,7 @@ class Evaluator:
         if self.workers > 1:
             self._pool = ProcessPoolExecutor(self.workers, mp_context=context,
                                              initializer=_init_worker,
-                                             initargs=(problem, self._version))
+                                             initargs=(problem, self._version, os.getpid()))
 
     def supersede(self, version: int) -> None:
         """The run is at parent ``version`` now: games asked from an older one are abandoned
@@ -94,11 +97,30 @@ class Superseded(Exception):
     """The game's parent was replaced: its result is not wanted."""
 
 
-def _init_worker(problem: Problem, version) -> None:
-    """Keep the problem; leave Ctrl-C to the parent (which checkpoints and stops the pool)."""
+def _init_worker(problem: Problem, version, parent: int) -> None:
+    """Keep the problem; leave Ctrl-C to the parent (which checkpoints and stops the pool);
+    die with the parent, however it dies."""
     global _WORKER_PROBLEM, _WORKER_VERSION
     _WORKER_PROBLEM, _WORKER_VERSION = problem, version
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with(parent)
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
+
+
+def _die_with(parent: int) -> None:
+    """On Linux, have the kernel SIGKILL this worker when the process that started it dies:
+    a parent killed with SIGKILL (the OOM killer, a batch system's walltime) runs no clean-up,
+    and its workers would otherwise play on, orphaned, for ever. A parent that died before the
+    request leaves this worker re-parented already: it exits at once. Elsewhere nothing."""
+    if not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+        return  # not permitted here: the worker lives as before
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 def _evaluated(problem: Problem, candidate: Candidate, on_tick=None) -> Evaluation:
