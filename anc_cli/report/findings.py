@@ -32,6 +32,11 @@ class Finding:
     measured: str  # what this folder shows
     holds: bool | None  # None: not measured here
 
+    def __post_init__(self) -> None:
+        # a verdict computed from numpy figures is a numpy bool, which JSON cannot write
+        if self.holds is not None:
+            object.__setattr__(self, "holds", bool(self.holds))
+
 
 def experiment_rows(found: Collection) -> list[dict[str, Any]]:
     """One row per experiment: the run's counts and the evolved robot's replay figures."""
