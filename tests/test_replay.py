@@ -50,6 +50,7 @@ def test_replay_without_out_only_reports(runner):
     (["replay", "--trace", "TRACE", "--baseline", "moonwalk"], "--baseline must be one of"),
     (["record", "--bot", "medium", "--out", "OUT"], "--bot must be one of"),
     (["replay", "--trace", "WEIGHTS"], "expected a 'trace' artefact"),
+    (["record", "--bot", "low", "--seconds", "100000000", "--out", "OUT"], "--seconds"),
 ])
 def test_bad_options_and_inputs_exit_2(runner, make_artefact, tmp_path, args, fragment):
     names = {"TRACE": str(TRACES / "low.h5"), "OUT": str(tmp_path / "x.h5"),

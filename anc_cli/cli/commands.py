@@ -43,6 +43,8 @@ from anc_cli.store.weights import summary_of, write_weights
 from anc_cli.view.gif import write_gif
 from anc_cli.view.scene import trajectory_scenes, view_box
 
+MAX_SECONDS = 3600.0  # a trace of an hour is 216,000 ticks; an evolution replays all of them
+
 
 @app.command(epilog="Examples: anc pretrain all --seed 0 ; "
              "anc pretrain wave --out-dir /tmp/nets --json")
@@ -90,7 +92,8 @@ def record(
         "--controller", help="Play beside this evolved robot (an evolution artefact).")] = None,
     baseline: Annotated[str | None, typer.Option(
         "--baseline", help="Play beside a reference robot: straight (default) or wave.")] = None,
-    seconds: Annotated[float, typer.Option("--seconds", min=1.0, help="Trace length, s.")] = 40.0,
+    seconds: Annotated[float, typer.Option("--seconds", min=1.0, max=MAX_SECONDS,
+                                           help="Trace length, s.")] = 40.0,
     seed: SeedOption = 0,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
