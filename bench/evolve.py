@@ -137,8 +137,7 @@ def tick_breakdown(p: Problem) -> dict[str, float]:
     world.sensors = watch.wrap("sensors", lambda: readings.append(sensors()) or readings[-1])
     world.step = watch.wrap("world", world.step)
     for flop in (controller.flop5, controller.flop3):
-        name = "advance" if hasattr(flop, "advance") else "step"
-        setattr(flop, name, watch.wrap("n-flops", getattr(flop, name)))
+        flop.advance = watch.wrap("n-flops", flop.advance)
     start = time.perf_counter()
     result = run_episode(world, TracePlayer(p.trace), controller, p.trace.ticks)
     total = time.perf_counter() - start

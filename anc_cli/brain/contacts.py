@@ -71,7 +71,6 @@ def sensor_centre_of_mass(sensors: np.ndarray) -> np.ndarray:
         return (sensors @ heights) / total
 
 
-
 @dataclass
 class ContactSets:
     """Training and held-out contacts; held-out ones come from postures and games not trained on."""

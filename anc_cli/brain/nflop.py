@@ -105,9 +105,7 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
     excitation = [k + d for d in drive]
     minus_gain, exp = -cfg.gain, math.exp
     for kick in noise.tolist():
-        total = outputs[0]
-        for value in outputs[1:]:
-            total += value
+        total = sequential_sum(outputs)
         try:  # inlined: a call per neuron and substep would be a third of the tick
             outputs = [y + rate * (1.0 / (1.0 + exp(minus_gain * ((e + z + y) - total))) - y)
                        for e, z, y in zip(excitation, kick, outputs)]  # noqa: B905 (n each)
@@ -153,11 +151,12 @@ class NFlopTick:
 
 
 class NFlop:
-    """A running n-flop: call :meth:`step` once per control tick with the outside inputs.
+    """A running n-flop: call :meth:`advance` (or :meth:`step`, which also says what the tick
+    did) once per control tick with the outside inputs.
 
     ``input_weights`` (m, n) weight m outside neurons (a constant-1 line, a detector's output,
     a predictor's 16 outputs, ...) into the n neurons: the drive is ``inputs @ input_weights``.
-    Without them, :meth:`step` takes the drive (n,) itself.
+    Without them, the inputs are the drive (n,) itself.
     """
 
     def __init__(self, cfg: NFlopConfig, input_weights: np.ndarray | None = None) -> None:

@@ -31,17 +31,20 @@ class Evaluator:
     def __init__(self, problem: Problem, workers: int = 1) -> None:
         self.problem, self.workers = problem, max(1, workers)
         self._pool: Executor | None = None
-        context = multiprocessing.get_context()
-        self._version = context.Value("q", 0, lock=False)  # the parent the run is at
+        self._version = None  # the parent the run is at, shared with the workers
         if self.workers > 1:
+            context = multiprocessing.get_context()
+            self._version = context.Value("q", 0, lock=False)
             self._pool = ProcessPoolExecutor(self.workers, mp_context=context,
                                              initializer=_init_worker,
                                              initargs=(problem, self._version, os.getpid()))
 
     def supersede(self, version: int) -> None:
         """The run is at parent ``version`` now: games asked from an older one are abandoned
-        where they stand (a worker checks every :data:`CHECK_EVERY` ticks)."""
-        self._version.value = version
+        where they stand (a worker checks every :data:`CHECK_EVERY` ticks). In-process, no
+        game is ever started ahead, and there is nothing to abandon."""
+        if self._version is not None:
+            self._version.value = version
 
     def submit(self, candidates: list[Candidate]) -> Running:
         """Start evaluating ``candidates`` (in-process: when their results are asked for)."""
@@ -56,7 +59,7 @@ class Evaluator:
 
     def close(self) -> None:
         if self._pool is not None:
-            self._version.value = -1  # no game is wanted any more
+            self.supersede(-1)  # no game is wanted any more
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
@@ -83,7 +86,8 @@ class Running:
         return results
 
     def cancel(self) -> None:
-        """Not wanted any more: games not started are dropped (started ones run out)."""
+        """Not wanted any more: games not started are dropped (started ones are abandoned by
+        their workers once :meth:`Evaluator.supersede` has moved the run on)."""
         for future in self.futures or ():
             future.cancel()
 

@@ -66,10 +66,10 @@ class World:
         self._alpha = math.radians(cfg.alpha_deg)
         self._dt = cfg.control_dt / cfg.substeps
         self._sensor_offsets = local_offsets(cfg, self.robot.facing)
-        # every chain segment and the ball, read in one batch call once a tick (see _poses)
+        # every chain segment and the ball, read in one batch call once a tick (_all_poses)
         self._reader = PoseReader(self.space, [*self.robot.segments, *self.wall.segments,
                                                self.ball])
-        self._poses_tick, self._poses = -1, np.zeros((cfg.n_joints + cfg.wall_joints + 1, 3))
+        self._poses_tick, self._poses = -1, self._reader.poses()
         self._commanded: bytes | None = None  # the muscle commands whose targets are set
         self._bulge_set: tuple[float, float] | None = None  # the bulge whose targets are set
         self._base_vx: float | None = None  # the base velocity last set
