@@ -120,7 +120,7 @@ def test_outside_neurons_drive_through_input_weights():
 def test_the_scalar_tick_gives_the_batched_ticks_bits(n):
     """advance_scalar (what a running n-flop does) against advance (numpy), compared with ==
     on 2,000 random states, drives, K values and noise streams, from calm to saturated."""
-    from anc_cli.brain.nflop import advance, advance_scalar
+    from anc_cli.brain.nflop import advance, advance_scalar, tick_kicks
 
     cfg, draw = NFlopConfig(n=n), np.random.default_rng(11)
     for case in range(2000):
@@ -129,7 +129,7 @@ def test_the_scalar_tick_gives_the_batched_ticks_bits(n):
         k = float(draw.choice([cfg.k_top, cfg.k_low, draw.uniform(-5, 5)]))
         batched = advance(cfg, outputs, k, drive, np.random.default_rng(case))
         scalar = advance_scalar(cfg, outputs.tolist(), k, drive.tolist(),
-                                np.random.default_rng(case))
+                                tick_kicks(cfg, np.random.default_rng(case)))
         assert np.array(scalar).tobytes() == batched.tobytes(), case
 
 
@@ -147,10 +147,43 @@ def test_the_scalar_sigmoid_is_scipys_bit_for_bit():
 
 def test_a_saturated_net_input_gives_scipys_zero():
     """A drive so negative that exp overflows in the scalar sigmoid: the same bits as numpy."""
-    from anc_cli.brain.nflop import advance, advance_scalar
+    from anc_cli.brain.nflop import advance, advance_scalar, tick_kicks
 
     cfg = NFlopConfig(n=3)
     drive = np.array([-200.0, 0.1, 0.0])
     batched = advance(cfg, np.full(3, 0.5), cfg.k_low, drive, np.random.default_rng(1))
-    scalar = advance_scalar(cfg, [0.5] * 3, cfg.k_low, drive.tolist(), np.random.default_rng(1))
+    scalar = advance_scalar(cfg, [0.5] * 3, cfg.k_low, drive.tolist(),
+                            tick_kicks(cfg, np.random.default_rng(1)))
     assert np.array(scalar).tobytes() == batched.tobytes() and scalar[0] < 0.5
+
+
+def test_a_noise_stream_serves_the_numbers_a_draw_a_tick_gives():
+    """Kicks fetched in blocks (across block edges, requests of 50 and 30 in turn, one larger
+    than a block) against a Generator asked tick by tick, compared with ==; and a stream of
+    another scale is refused."""
+    from anc_cli.brain.nflop import NoiseStream, noise_scale, tick_kicks
+
+    five, three = NFlopConfig(n=5), NFlopConfig(n=3, period=12, high_ticks=4)
+    one_by_one, stream = np.random.default_rng(5), NoiseStream(np.random.default_rng(5),
+                                                                noise_scale(five), block=70)
+    for tick in range(400):
+        for cfg in (five, three):
+            assert tick_kicks(cfg, stream) == tick_kicks(cfg, one_by_one), tick
+    big = stream.take(1000)
+    assert big == one_by_one.normal(0.0, noise_scale(five), size=1000).tolist()
+    with pytest.raises(ValueError, match="scale"):
+        tick_kicks(NFlopConfig(n=5, noise_std=0.1), stream)
+
+
+def test_a_running_nflop_ticks_the_same_with_a_generator_or_a_stream():
+    from anc_cli.brain.nflop import NoiseStream, noise_scale
+
+    cfg, weights = NFlopConfig(n=5), np.random.default_rng(4).normal(0.0, 1.0, (2, 5))
+    by_generator, by_stream = NFlop(cfg, weights), NFlop(cfg, weights)
+    rng, stream = np.random.default_rng(9), NoiseStream(np.random.default_rng(9),
+                                                         noise_scale(cfg), block=128)
+    for tick in range(300):
+        inputs = np.array([1.0, tick % 7 / 7.0])
+        by_generator.advance(inputs, rng)
+        by_stream.advance(inputs, stream)
+        assert by_generator.values == by_stream.values and by_generator.state == by_stream.state

@@ -30,7 +30,7 @@ import numpy as np
 from anc_cli.brain import timing
 from anc_cli.brain.genome import INITIATOR, GeneLayout
 from anc_cli.brain.mlp import MLP, forward
-from anc_cli.brain.nflop import NFlop, NFlopConfig
+from anc_cli.brain.nflop import NFlop, NFlopConfig, NoiseStream, noise_scale
 from anc_cli.config import ControllerConfig, WorldConfig
 
 if TYPE_CHECKING:  # the controller only reads a world it is handed: no pymunk here
@@ -85,11 +85,14 @@ class NeuralController:
         blocks = layout.unravel(genes)
         ball_weight = (initiator_weight(blocks[INITIATOR]) if cfg.initiator_gene
                        else cfg.ball_weight)
-        self.brain, self.cfg, self.rng = brain, cfg, rng
+        self.brain, self.cfg = brain, cfg
         self.wave_net = MLP([blocks["wave_w0"], *brain.wave.weights[1:]], list(brain.wave.biases))
         self.flop5 = NFlop(_flop(5, cfg.flop_period),
                            _flop5_weights(cfg.default_weight, ball_weight))
         self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
+        # both n-flops draw from the one stream, the 5-flop's kicks first each tick; fetched
+        # in blocks, they are the numbers a draw a tick would give (NoiseStream)
+        self.noise = NoiseStream(rng, noise_scale(self.flop5.cfg))
         self.timing_state = np.eye(n)[0]
         self.wave = forward(self.wave_net, self.timing_state)  # changes only with the timing
         self.outputs = np.full(n, 0.5)
@@ -101,8 +104,8 @@ class NeuralController:
         p = float(forward(self.brain.presence, sensors)[0])
         q = forward(self.brain.position, sensors)
         five, three = self.flop5, self.flop3
-        five.advance(np.array([1.0, p]), self.rng)
-        three.advance(q, self.rng)
+        five.advance(np.array([1.0, p]), self.noise)
+        three.advance(q, self.noise)
         if five.state == WAVE and three.cycle_end and three.state >= 0:
             command = np.eye(3)[three.state]
             self.timing_state = timing.step(self.brain.timing, self.timing_state, command)

@@ -85,7 +85,7 @@ def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
     The tick's noise is drawn at once, substep by substep in order, shape (substeps, ..., n).
     """
     rate = 1.0 / (cfg.tau * cfg.substeps)
-    noise = rng.normal(0.0, cfg.noise_std * np.sqrt(rate), size=(cfg.substeps, *outputs.shape))
+    noise = rng.normal(0.0, noise_scale(cfg), size=(cfg.substeps, *outputs.shape))
     excitation = k + drive  # net_i = K + drive_i - (sum_j y_j - y_i) + noise_i
     for kick in noise:
         net = excitation + kick + outputs - outputs.sum(axis=-1, keepdims=True)
@@ -93,19 +93,27 @@ def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
     return outputs
 
 
+def noise_scale(cfg: NFlopConfig) -> float:
+    """The standard deviation of one substep's noise kick: ``noise_std * sqrt(dt / tau)``."""
+    return cfg.noise_std * np.sqrt(1.0 / (cfg.tau * cfg.substeps))
+
+
 def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list[float],
-                   rng: np.random.Generator) -> list[float]:
-    """:func:`advance` for one n-flop in Python floats: the same noise draw, then per substep
+                   kicks: list[float]) -> list[float]:
+    """:func:`advance` for one n-flop in Python floats, given the tick's noise ``kicks``
+    (substeps * n numbers, substep by substep, as :func:`advance` draws them): per substep
     ``net_i = ((K + drive_i) + kick_i + y_i) - sum_j y_j`` and
     ``y_i + rate * (expit(gain * net_i) - y_i)``, the sum taken left to right as numpy takes
     it for fewer than 8 numbers (:func:`sequential_sum`) and the sigmoid written out as
     :func:`expit_scalar` computes it (``-gain * x`` is ``-(gain * x)`` to the bit)."""
     rate = 1.0 / (cfg.tau * cfg.substeps)
-    noise = rng.normal(0.0, cfg.noise_std * np.sqrt(rate), size=(cfg.substeps, len(outputs)))
     excitation = [k + d for d in drive]
-    minus_gain, exp = -cfg.gain, math.exp
-    for kick in noise.tolist():
-        total = sequential_sum(outputs)
+    minus_gain, exp, n = -cfg.gain, math.exp, len(outputs)
+    for start in range(0, len(kicks), n):
+        kick = kicks[start:start + n]
+        total = outputs[0]  # sequential_sum, inlined: a call per substep is a tenth of it
+        for value in outputs[1:]:
+            total += value
         try:  # inlined: a call per neuron and substep would be a third of the tick
             outputs = [y + rate * (1.0 / (1.0 + exp(minus_gain * ((e + z + y) - total))) - y)
                        for e, z, y in zip(excitation, kick, outputs)]  # noqa: B905 (n each)
@@ -113,6 +121,46 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
             outputs = [y + rate * (expit_scalar(-minus_gain * ((e + z + y) - total)) - y)
                        for e, z, y in zip(excitation, kick, outputs, strict=True)]
     return outputs
+
+
+class NoiseStream:
+    """The n-flops' noise kicks, N(0, ``scale``^2), drawn from ``rng`` ``block`` at a time and
+    served in order as Python floats.
+
+    The k-th number served is the k-th that ``rng.normal(0.0, scale, size=...)`` calls would
+    give one tick at a time: a Generator fills a request in order and keeps nothing between
+    calls, so one call of 4096 is 4096 calls of one. The Generator has then drawn ahead, so
+    nothing else may draw from it.
+    """
+
+    def __init__(self, rng: np.random.Generator, scale: float, block: int = 4096) -> None:
+        self.rng, self.scale, self.block = rng, scale, block
+        self._drawn: list[float] = []
+        self._next = 0
+
+    def take(self, count: int) -> list[float]:
+        """The next ``count`` kicks."""
+        end = self._next + count
+        if end > len(self._drawn):
+            rest = self._drawn[self._next:]
+            self._drawn = rest + self.rng.normal(0.0, self.scale,
+                                                 size=max(self.block, count)).tolist()
+            self._next, end = 0, count
+        kicks = self._drawn[self._next:end]
+        self._next = end
+        return kicks
+
+
+def tick_kicks(cfg: NFlopConfig, noise: np.random.Generator | NoiseStream) -> list[float]:
+    """One tick's noise kicks (substeps * n) for an n-flop, from a Generator or a stream of
+    the same scale."""
+    count = cfg.substeps * cfg.n
+    if isinstance(noise, NoiseStream):
+        if noise.scale != noise_scale(cfg):
+            raise ValueError(f"a noise stream of scale {noise.scale} for an n-flop of scale "
+                             f"{noise_scale(cfg)}")
+        return noise.take(count)
+    return noise.normal(0.0, noise_scale(cfg), size=count).tolist()
 
 
 def sequential_sum(values: list[float]) -> float:
@@ -188,13 +236,15 @@ class NFlop:
             return np.asarray(inputs, dtype=float) @ self.input_weights
         return np.broadcast_to(np.asarray(inputs, dtype=float), (self.cfg.n,))
 
-    def advance(self, inputs: np.ndarray | float, rng: np.random.Generator) -> bool:
-        """Advance one tick with the outside ``inputs`` (the neuron noise from ``rng``); True
-        when it completed a cycle and latched a new state."""
+    def advance(self, inputs: np.ndarray | float,
+                noise: np.random.Generator | NoiseStream) -> bool:
+        """Advance one tick with the outside ``inputs`` (the neuron noise from ``noise``, a
+        Generator or a :class:`NoiseStream`: the same numbers); True when it completed a cycle
+        and latched a new state."""
         cycle_tick = self.tick % self.cfg.period
         drive = self.drive(inputs).tolist()
         self.values = advance_scalar(self.cfg, self.values, self.cfg.k_at(cycle_tick), drive,
-                                     rng)
+                                     tick_kicks(self.cfg, noise))
         self.tick += 1
         self.cycle_end = cycle_tick == self.cfg.period - 1
         if self.cycle_end:
@@ -202,10 +252,11 @@ class NFlop:
             self.state, self.settled = int(winner), bool(settled)
         return self.cycle_end
 
-    def step(self, inputs: np.ndarray | float, rng: np.random.Generator) -> NFlopTick:
+    def step(self, inputs: np.ndarray | float,
+             noise: np.random.Generator | NoiseStream) -> NFlopTick:
         """:meth:`advance`, and what the tick did."""
         k = self.cfg.k_at(self.tick % self.cfg.period)
-        self.advance(inputs, rng)
+        self.advance(inputs, noise)
         return NFlopTick(outputs=self.outputs, k=k, state=self.state, settled=self.settled,
                          cycle_end=self.cycle_end, activity=self.activity)
 
