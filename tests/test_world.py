@@ -159,3 +159,33 @@ def test_dropped_ball_loses():
     while world.outcome is None and world.tick < 120:
         world.step(straight())
     assert world.lost
+
+
+def test_the_foot_is_read_and_pushed_as_its_properties_would():
+    """Foot.velocity_x and Foot.push call chipmunk directly: the same doubles as pymunk's
+    ``foot.velocity.x`` and ``foot.force``, in a game where the foot moves."""
+    world = World(WorldConfig())
+    for tick in range(40):
+        world.step(np.full(16, 0.5), HumanAction(move=-1 if tick < 20 else 1))
+        foot = world.foot
+        assert foot.velocity_x() == foot.foot.velocity.x
+        foot.push(-3.25 - tick)
+        assert tuple(foot.foot.force) == (-3.25 - tick, 0.0)
+    assert world.foot.velocity_x() != 0.0
+
+
+def test_readings_worked_in_place_are_the_plain_formulas_doubles():
+    """readings_of against clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1) on the
+    sensor_points of 2,000 random postures and balls, compared with ==."""
+    from anc_cli.sim.sensors import local_offsets, readings_of, sensor_points
+
+    offsets, draw = local_offsets(CFG, +1), np.random.default_rng(8)
+    for case in range(2000):
+        poses = np.column_stack([draw.normal(0.0, 0.05, 16), draw.uniform(0.0, 0.8, 16),
+                                 draw.normal(0.0, 0.5, 16)])
+        ball = np.array([draw.normal(0.05, 0.05), draw.uniform(0.0, 0.8)])
+        points = sensor_points(poses, offsets)
+        gap = np.hypot(points[:, 0] - ball[0], points[:, 1] - ball[1]) - CFG.ball_radius
+        plain = np.clip(1.0 - gap / CFG.sensor_range, 0.0, 1.0)
+        got = readings_of(poses, offsets, ball, CFG.ball_radius, CFG.sensor_range)
+        assert got.tobytes() == plain.tobytes(), case

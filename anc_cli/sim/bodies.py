@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 import pymunk.batch
+from pymunk._chipmunk_cffi import lib as _chipmunk
 
 from anc_cli.config import WorldConfig
 
@@ -21,7 +22,10 @@ EVERYTHING = 0xFFFFFFFF
 ROBOT_GROUP, WALL_GROUP = 1, 2
 
 
-_SET_FORCE = pymunk.Body.force.fset  # the property's own setter: pymunk's attribute hook skipped
+# Chipmunk's own calls, which pymunk's Body.velocity and Body.force make: the foot is read and
+# pushed in every physics step, and the Vec2d, the tuple check and the property lookups around
+# them were a twentieth of a tick (tests/test_world.py checks them against the properties)
+_GET_VELOCITY, _SET_FORCE = _chipmunk.cpBodyGetVelocity, _chipmunk.cpBodySetForce
 
 
 @dataclass
@@ -147,10 +151,17 @@ class Foot:
         """How far the foot has been pushed back from its groove's inner end, m (0 ... groove)."""
         return self.foot.position.x - (self.base.position.x - cfg.groove_length / 2.0)
 
+    def __post_init__(self) -> None:
+        self._handle = self.foot._body  # the foot's cpBody, for the calls above
+
     def push(self, force_x: float) -> None:
         """Apply a horizontal force (N) to the foot for the next physics step (pymunk clears a
-        body's force after every step)."""
-        _SET_FORCE(self.foot, (force_x, 0.0))
+        body's force after every step): ``foot.force = (force_x, 0)``."""
+        _SET_FORCE(self._handle, (force_x, 0.0))
+
+    def velocity_x(self) -> float:
+        """The foot's horizontal velocity, m/s: ``foot.velocity.x``."""
+        return _GET_VELOCITY(self._handle).x
 
 
 class PoseReader:

@@ -29,9 +29,10 @@ def sensor_points(poses: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 
 def _coordinates(poses: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The sensors' x and y, m, each shape (n, 3): segment i's sensor k at [i, k]."""
-    cos, sin = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    x = poses[:, None, 0] + cos[:, None] * offsets[None, :, 0] - sin[:, None] * offsets[None, :, 1]
-    y = poses[:, None, 1] + sin[:, None] * offsets[None, :, 0] + cos[:, None] * offsets[None, :, 1]
+    angle, across, along = poses[:, 2], offsets[:, 0], offsets[:, 1]
+    cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    x = poses[:, 0:1] + cos * across - sin * along
+    y = poses[:, 1:2] + sin * across + cos * along
     return x, y
 
 
@@ -39,7 +40,14 @@ def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, bal
                 sensor_range: float) -> np.ndarray:
     """Sensor readings in [0, 1], shape (3n,), of segments at ``poses`` (n, 3): 1 in contact, 0
     farther than ``sensor_range``. The points are :func:`sensor_points`', computed by the same
-    operations but not stacked (two numpy calls fewer a tick)."""
+    operations but not stacked, and the rest is worked in place (fewer numpy calls a tick:
+    the same doubles as ``clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1)``)."""
     x, y = _coordinates(poses, offsets)
-    gap = np.hypot(x.ravel() - ball_xy[0], y.ravel() - ball_xy[1]) - ball_radius
-    return np.clip(1.0 - gap / sensor_range, 0.0, 1.0)
+    x -= ball_xy[0]
+    y -= ball_xy[1]
+    reading = np.hypot(x, y, out=x)
+    reading -= ball_radius
+    reading /= sensor_range
+    np.subtract(1.0, reading, out=reading)
+    np.maximum(reading, 0.0, out=reading)  # clip's own two comparisons, without its wrapper
+    return np.minimum(reading, 1.0, out=reading).ravel()

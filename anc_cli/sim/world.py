@@ -91,14 +91,14 @@ class World:
         self._set_robot(outputs)
         self.bulge.advance(action.bend, self.cfg)
         self._set_wall()
-        base, foot = self.foot.base, self.foot.foot
+        base, foot = self.foot.base, self.foot
         base_vx = base_velocity(action.move, base.position.x, self.cfg)
         if base_vx != self._base_vx:
             base.velocity = (base_vx, 0.0)
             self._base_vx = base_vx
         cfg, step, dt = self.cfg, self.space.step, self._dt
         for _ in range(cfg.substeps):
-            self.foot.push(foot_force(foot.velocity.x, base_vx, cfg))
+            foot.push(foot_force(foot.velocity_x(), base_vx, cfg))
             step(dt)
         self.tick += 1
         if self.released and self.outcome is None:
