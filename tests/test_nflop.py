@@ -136,13 +136,11 @@ def test_the_scalar_tick_gives_the_batched_ticks_bits(n):
 def test_the_scalar_sigmoid_is_scipys_bit_for_bit():
     from scipy.special import expit
 
-    from anc_cli.brain.nflop import expit_scalar, sequential_sum
+    from anc_cli.brain.nflop import expit_scalar
 
     x = np.concatenate([np.random.default_rng(2).normal(0.0, s, 20000) for s in (1, 10, 300)])
     assert np.array([expit_scalar(v) for v in x.tolist()]).tobytes() == expit(x).tobytes()
     assert expit_scalar(-800.0) == expit(-800.0) == 0.0 and expit_scalar(800.0) == 1.0
-    for row in np.random.default_rng(3).uniform(0, 1, (2000, 5)):
-        assert sequential_sum(row.tolist()) == row.sum()
 
 
 def test_a_saturated_net_input_gives_scipys_zero():

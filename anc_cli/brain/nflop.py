@@ -104,14 +104,15 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
     (substeps * n numbers, substep by substep, as :func:`advance` draws them): per substep
     ``net_i = ((K + drive_i) + kick_i + y_i) - sum_j y_j`` and
     ``y_i + rate * (expit(gain * net_i) - y_i)``, the sum taken left to right as numpy takes
-    it for fewer than 8 numbers (:func:`sequential_sum`) and the sigmoid written out as
+    it for fewer than 8 numbers (Python's own ``sum`` of floats is compensated from 3.12 on,
+    and would give other bits) and the sigmoid written out as
     :func:`expit_scalar` computes it (``-gain * x`` is ``-(gain * x)`` to the bit)."""
     rate = 1.0 / (cfg.tau * cfg.substeps)
     excitation = [k + d for d in drive]
     minus_gain, exp, n = -cfg.gain, math.exp, len(outputs)
     for start in range(0, len(kicks), n):
         kick = kicks[start:start + n]
-        total = outputs[0]  # sequential_sum, inlined: a call per substep is a tenth of it
+        total = outputs[0]  # left to right, inlined: a call per substep is a tenth of it
         for value in outputs[1:]:
             total += value
         try:  # inlined: a call per neuron and substep would be a third of the tick
@@ -161,15 +162,6 @@ def tick_kicks(cfg: NFlopConfig, noise: np.random.Generator | NoiseStream) -> li
                              f"{noise_scale(cfg)}")
         return noise.take(count)
     return noise.normal(0.0, noise_scale(cfg), size=count).tolist()
-
-
-def sequential_sum(values: list[float]) -> float:
-    """Left to right, as numpy sums fewer than 8 numbers (Python's own ``sum`` of floats is
-    compensated from 3.12 on, and would give other bits)."""
-    total = values[0]
-    for value in values[1:]:
-        total += value
-    return total
 
 
 def expit_scalar(x: float) -> float:
