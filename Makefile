@@ -78,10 +78,21 @@ golden: install
 	$(ANC) pretrain all --seed 0 --out-dir tests/golden
 	$(BIN)/python tests/golden_trajectory.py
 
-# the shipped human traces (committed; `make traces` remakes them from the bots)
+# the shipped human traces (committed; `make traces` remakes them from the bots), and the
+# partner sets: for each experiment a training set that evolution reads and a held-out set it
+# never does, bots of a person's spread of habits (--habits wide), 20 s each. Seeds: low
+# 101-108 and 151-166, high 201-208 and 251-266 (README, "Partners")
+PARTNER_SEEDS_low_train := 101 102 103 104 105 106 107 108
+PARTNER_SEEDS_low_held-out := $(shell seq 151 166)
+PARTNER_SEEDS_high_train := 201 202 203 204 205 206 207 208
+PARTNER_SEEDS_high_held-out := $(shell seq 251 266)
+
 traces: install
 	$(ANC) record --bot low --seed 1 --seconds 20 --out traces/low.h5
 	$(ANC) record --bot high --seed 1 --seconds 20 --out traces/high.h5
+	$(foreach t,low high,$(foreach set,train held-out,$(foreach s,$(PARTNER_SEEDS_$(t)_$(set)),\
+		$(ANC) record --bot $(t) --habits wide --seed $(s) --seconds 20 --quiet \
+			--out traces/$(t)/$(set)/bot-$(s).h5 &&)))true
 
 $(ART)/replay-%-straight.h5: traces/%.h5 $(STAMP)
 	$(ANC) replay --trace $< --baseline straight --out $@

@@ -16,12 +16,16 @@ pretrain ``contacts``  (5,)                        the world contacts both senso
 run ``initial``        (1, 0)                      an evolution's initial W3
 run ``mutation``       (2, i)                      evaluation i's mutation
 run ``noise``          (3, i)                      the neuron noise of evaluation (stream) i
+                       (3, i, k)                   ... in its game with partner k >= 1
 run ``fresh``          (4, d)                      fresh noise draw d of ``anc replay --draws``
+                       (4, d, k)                   ... with partner k >= 1
 bot                    none: ``default_rng(seed)``  a scripted human's habits (``--bot``)
 =====================  ==========================  ==========================================
 
 The pretraining and the run keys are spawn keys of different lengths, so no pretraining stream
 is a run stream. They are the keys of the first release: changing one changes every result.
+A run against several partners (traces) plays partner 0 with the first release's key, so a run
+against one trace is the run it always was.
 """
 
 from __future__ import annotations
@@ -37,9 +41,13 @@ def pretrain_stream(seed: int, name: str) -> np.random.Generator:
     return _generator(seed, (PRETRAIN_STREAMS[name],))
 
 
-def run_stream(seed: int, name: str, index: int = 0) -> np.random.Generator:
-    """The stream ``name`` of evaluation ``index`` in an evolution run of ``seed``."""
-    return _generator(seed, (RUN_STREAMS[name], index))
+def run_stream(seed: int, name: str, index: int = 0, partner: int = 0) -> np.random.Generator:
+    """The stream ``name`` of evaluation ``index`` in an evolution run of ``seed`` (in its game
+    with partner ``partner``, for the noise streams of a run against several traces)."""
+    if partner < 0:
+        raise ValueError(f"a partner is numbered from 0, got {partner}")
+    key = (RUN_STREAMS[name], index) if partner == 0 else (RUN_STREAMS[name], index, partner)
+    return _generator(seed, key)
 
 
 def bot_stream(seed: int) -> np.random.Generator:

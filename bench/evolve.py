@@ -44,7 +44,7 @@ REPEATS = 3  # timings are the best of this many
 
 
 def problem() -> Problem:
-    return load_problem(ROOT / "traces" / "low.h5", ROOT / "tests" / "golden",
+    return load_problem((ROOT / "traces" / "low.h5",), ROOT / "tests" / "golden",
                         ControllerConfig(), seed=0)[0]
 
 
@@ -168,7 +168,7 @@ def random_problem(n_joints: int) -> Problem:
     x = world.segment_width / 2.0 + world.ball_radius + 0.002
     trace = Trace(keys, keys.copy(), release_tick=60, ball_start=(x, 0.6 * world.robot_height),
                   producer="bench", world=world)
-    return Problem(trace=trace, brain=brain, controller=ControllerConfig(), seed=0)
+    return Problem(traces=(trace,), brain=brain, controller=ControllerConfig(), seed=0)
 
 
 def tick_cost(n_joints: int) -> float:

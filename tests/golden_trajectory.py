@@ -27,7 +27,7 @@ def record(folder: Path):
     trace = read_trace(ROOT / "traces" / "low.h5")
     cut = dataclasses.replace(trace, move=trace.move[:TICKS], bend=trace.bend[:TICKS])
     path = write_trace(folder / "low-240.h5", cut, seed=1)
-    problem, _ = load_problem(path, GOLDEN, ControllerConfig(), seed=0)
+    problem, _ = load_problem((path,), GOLDEN, ControllerConfig(), seed=0)
     recorder = TrajectoryRecorder(controller := make_controller(problem, initial_of(problem), 0))
     result = play_trace(problem.trace, controller, recorder)
     return recorder, result, problem.trace

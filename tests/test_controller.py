@@ -132,7 +132,7 @@ def test_a_hand_made_w3_decides_the_low_trace_game(command, outcome):
     """The game can be learnt reliably: a W3 whose every row favours *right* (by 1) lifts the
     ball out on every noise draw, *stop* holds it, *left* drops it. The pretrained wave genes
     stay; evolution has such a W3 to find."""
-    problem, _ = load_problem(GOLDEN.parent.parent / "traces" / "low.h5", GOLDEN,
+    problem, _ = load_problem((GOLDEN.parent.parent / "traces" / "low.h5",), GOLDEN,
                               ControllerConfig(), seed=0)
     layout = layout_of(problem)
     blocks = layout.unravel(initial_of(problem))

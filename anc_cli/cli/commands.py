@@ -22,6 +22,7 @@ from anc_cli.cli.app import (
 from anc_cli.cli.render import (
     evolve_progress,
     render_info,
+    render_partners,
     render_pretrain,
     render_report,
     stage_progress,
@@ -31,8 +32,9 @@ from anc_cli.config import ControllerConfig, WorldConfig
 from anc_cli.evolve.climber import StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.sim.baselines import BASELINES
-from anc_cli.sim.bots import BOTS, record_bot
+from anc_cli.sim.bots import BOTS, SPREADS, record_bot
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
+from anc_cli.stages.partners import play_set, trace_set
 from anc_cli.stages.pretrain import pretrain_net
 from anc_cli.stages.record import player_robot
 from anc_cli.stages.replay import replay_baseline, replay_evolved
@@ -84,10 +86,15 @@ def pretrain(
 
 @app.command(epilog="Examples: anc record --out traces/mine.h5 ; "
              "anc record --controller artefacts/evolved-low.h5 --seconds 30 --out traces/mine.h5 ; "
-             "anc record --bot low --seed 1 --out traces/low.h5")
+             "anc record --bot low --seed 1 --out traces/low.h5 ; "
+             "anc record --bot high --habits wide --seed 201 --out traces/high/train/bot-201.h5")
 def record(
     out: Annotated[Path, typer.Option("--out", help="Trace artefact to write.")],
     bot: Annotated[str | None, typer.Option("--bot", help="Scripted human: low or high.")] = None,
+    habits: Annotated[str, typer.Option(
+        "--habits", help="With --bot: narrow (the shipped traces' spread of squeezes, waits "
+        "and release heights) or wide (a person's, and pauses in the bulges).")]
+    = "narrow",
     controller: Annotated[Path | None, typer.Option(
         "--controller", help="Play beside this evolved robot (an evolution artefact).")] = None,
     baseline: Annotated[str | None, typer.Option(
@@ -110,7 +117,9 @@ def record(
             raise CliError("--bot plays beside the straight robot: drop --controller/--baseline")
         if bot not in BOTS:
             raise CliError(f"--bot must be one of {', '.join(BOTS)}, got '{bot}'")
-        trace, result = record_bot(bot, WorldConfig(), seed, seconds)
+        if habits not in SPREADS:
+            raise CliError(f"--habits must be one of {', '.join(SPREADS)}, got '{habits}'")
+        trace, result = record_bot(bot, WorldConfig(), seed, seconds, spread=habits)
         write_trace(out, trace, seed)
         summary = {"out": str(out), "producer": trace.producer, "ticks": trace.ticks,
                    "release_tick": trace.release_tick, "bot_game": result.summary()}
@@ -139,9 +148,13 @@ def record(
              "--win-height exit --effort-cost 0.02 --initiator-gene --out "
              "artefacts/evolved-low.h5 (make all's run) ; anc evolve --trace traces/high.h5 "
              "--accepted 5000 --workers 2 --resume --out artefacts/evolved-high.h5 (SPEC's 192 "
-             "genes, the paper's rule)")
+             "genes, the paper's rule) ; anc evolve --trace traces/low/train --evaluations 400 "
+             "--out artefacts/evolved-low-partners.h5 (every trace of a folder, each mutant "
+             "plays them all)")
 def evolve(
-    trace: Annotated[Path, typer.Option("--trace", help="Human trace to evolve against.")],
+    trace: Annotated[list[Path], typer.Option(
+        "--trace", help="Human trace to evolve against; give it again, or a folder of "
+        "traces, and each mutant plays every one (its partners).")],
     out: Annotated[Path, typer.Option("--out", help="Evolution artefact to write (and resume).")],
     weights_dir: Annotated[Path, typer.Option("--weights-dir",
                                               help="Folder of the four pretrained nets.")]
@@ -187,6 +200,10 @@ def evolve(
         "(mean |u - 0.5| x s, of 0.5 over the trace): wins that bend less or sooner rank "
         "higher (0: the paper's fitness).")]
     = EvolveConfig.effort_cost,
+    pool_score: Annotated[str, typer.Option(
+        "--pool-score", help="Against several traces, a mutant's score: the mean of its "
+        "games' scores, the worst (min) or the lower quartile (q25).")]
+    = EvolveConfig.pool_score,
     initiator_gene: Annotated[bool, typer.Option(
         "--initiator-gene", help="Also evolve the 5-flop's ball weight (presence -> state 3, "
         "the wave's initiator) from its fixed value: 193 genes, an extension of SPEC's 192.")]
@@ -209,14 +226,15 @@ def evolve(
     stop = StopRule(accepted=accepted, evaluations=evaluations, minutes=minutes, target=target)
     if not stop.is_set():
         raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
-    request = EvolveRequest(trace=trace, weights_dir=weights_dir, out=out, seed=seed,
+    request = EvolveRequest(traces=trace_set(trace), weights_dir=weights_dir, out=out, seed=seed,
                             workers=workers,
                             evolve=_evolve_config(children=children, compare=compare,
                                                   resolution=resolution,
                                                   mutation_size=mutation_size,
                                                   w3_mutation_size=w3_mutation_size,
                                                   win_height=win_height,
-                                                  effort_cost=effort_cost),
+                                                  effort_cost=effort_cost,
+                                                  pool_score=pool_score),
                             controller=ControllerConfig(initiator_gene=initiator_gene),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
@@ -232,12 +250,16 @@ def _evolve_config(**settings: Any) -> EvolveConfig:
 
 
 @app.command(epilog="Examples: anc replay artefacts/evolved-low.h5 --draws 12 --out "
-             "artefacts/replay-low.h5 ; anc replay --trace traces/low.h5 --baseline wave --json")
+             "artefacts/replay-low.h5 ; anc replay --trace traces/low.h5 --baseline wave --json ; "
+             "anc replay artefacts/evolved-low.h5 --trace traces/low/held-out --draws 4 (each "
+             "trace's outcome and the win rate)")
 def replay(
     artefact: Annotated[Path | None, typer.Argument(help="An evolution artefact to replay.")]
     = None,
-    trace_path: Annotated[Path | None, typer.Option(
-        "--trace", help="Trace to replay (default: the one the artefact was evolved on).")]
+    trace_paths: Annotated[list[Path] | None, typer.Option(
+        "--trace", help="Trace to replay (default: the one the artefact was evolved on). "
+        "Give it again, or a folder, for a set: each trace's outcome and the win rate, no "
+        "trajectory.")]
     = None,
     baseline: Annotated[str | None, typer.Option(
         "--baseline", help="Reference controller instead of an artefact: straight or wave.")]
@@ -269,8 +291,18 @@ def replay(
 ) -> None:
     """Re-simulate a trace with an evolved robot or a baseline -> a trajectory artefact.
 
-    --view plays it in the terminal, --gif writes an animation (no display needed).
+    --view plays it in the terminal, --gif writes an animation (no display needed). Against a
+    set of traces (--trace twice or more, or a folder) it plays every one and says which it
+    won, and the win rate (also on --draws fresh noise draws).
     """
+    traces = trace_set(trace_paths) if trace_paths else ()
+    if len(traces) > 1 or (trace_paths and any(p.is_dir() for p in trace_paths)):
+        if out or gif or view or no_ball or accepted is not None:
+            raise CliError("against a set of traces: no --out, --gif, --view, --no-ball or "
+                           "--accepted (replay one trace for those)")
+        _replay_set(traces, artefact, baseline, weights_dir, draws, as_json, quiet)
+        return
+    trace_path = traces[0] if traces else None
     if draws and (artefact is None or no_ball):
         raise CliError("--draws needs an evolution artefact and the ball")
     if artefact is not None and baseline is not None:
@@ -301,6 +333,24 @@ def replay(
     if view:
         play_trajectory(arrays, world_cfg, played.result.outcome, speed)
     report_result(played.summary, as_json, quiet)
+
+
+def _replay_set(traces: tuple[Path, ...], artefact: Path | None, baseline: str | None,
+                weights_dir: Path | None, draws: int, as_json: bool, quiet: bool) -> None:
+    if artefact is not None and baseline is not None:
+        raise CliError("give an evolution artefact or --baseline, not both")
+    if artefact is None and draws:
+        raise CliError("--draws needs an evolution artefact")
+    name = baseline or ("straight" if artefact is None else None)
+    if name is not None and name not in BASELINES:
+        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
+    with stage_progress(quiet) as progress:
+        summary = play_set(traces, artefact, name, weights_dir, draws,
+                           on_trace=lambda k: progress("traces", k, len(traces)))
+    if as_json or quiet:
+        report_result(summary, as_json, quiet)
+    else:
+        render_partners(summary)
 
 
 @app.command(epilog="Examples: anc report ; anc report artefacts/paper --out /tmp/paper-report "

@@ -52,6 +52,28 @@ def render_summary(summary: dict[str, Any]) -> None:
     stdout.print(_key_values("result", _flat(summary)))
 
 
+def render_partners(summary: dict[str, Any]) -> None:
+    """A robot against a set of traces: one row per trace, then the wins and win rates."""
+    table = Table(title=f"{summary['controller']} against {summary['traces']} traces",
+                  title_justify="left")
+    fresh = "fresh_draws" in summary
+    for column in ("trace", "release tick", "outcome", "rise, m", "wave activity",
+                   *(("fresh wins",) if fresh else ())):
+        table.add_column(column, overflow="fold")
+    for game in summary["games"]:
+        colour = {"won": "green", "lost": "red"}.get(game["outcome"], "yellow")
+        table.add_row(game["trace"], cell(game["release_tick"]),
+                      f"[{colour}]{game['outcome'] or 'held'}[/]", f"{game['rise_m']:.3f}",
+                      f"{game['wave_activity']:.3f}",
+                      *((f"{game['fresh_wins']}/{summary['fresh_draws']}",) if fresh else ()))
+    stdout.print(table)
+    line = f"won {summary['wins']} of {summary['traces']} ({summary['win_rate']:.0%})"
+    if fresh:
+        line += (f"; on fresh noise {summary['fresh_wins']} of "
+                 f"{summary['fresh_draws'] * summary['traces']} ({summary['fresh_win_rate']:.0%})")
+    stdout.print(line)
+
+
 def render_pretrain(results: dict[str, dict[str, Any]]) -> None:
     """Every pretrained net's bars (value, bar, met) and the time it took."""
     stdout.print(_bars_table("pretrain", {name: r["bars"] for name, r in results.items()},

@@ -72,14 +72,25 @@ class ClimbState:
     history_outcome: list[str] = field(default_factory=list)
     history_score: list[float] = field(default_factory=list)
     history_wave_activity: list[float] = field(default_factory=list)
+    history_games: list[list[tuple[str, float]]] = field(default_factory=list)  # per partner:
+    # each game's outcome and score (one game against one trace)
 
     @classmethod
     def start(cls, initial: np.ndarray, first: Evaluation, cfg: EvolveConfig) -> ClimbState:
-        score = first.score(cfg)
-        return cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0,
-                   parent_score=score, history_evaluation=[0], history_fitness=[first.fitness],
-                   history_outcome=[first.outcome or ""], history_score=[score],
-                   history_wave_activity=[first.wave_activity])
+        state = cls(parent=initial.copy(), parent_fitness=first.fitness, parent_index=0)
+        state.keep(0, first, cfg)
+        state.parent_score = state.history_score[0]
+        return state
+
+    def keep(self, index: int, evaluation: Evaluation, cfg: EvolveConfig) -> None:
+        """Add accepted evaluation ``index`` to the history."""
+        self.history_evaluation.append(index)
+        self.history_fitness.append(evaluation.fitness)
+        self.history_outcome.append(evaluation.outcome or "")
+        self.history_score.append(evaluation.score(cfg))
+        self.history_wave_activity.append(evaluation.wave_activity)
+        games = evaluation.games or (evaluation,)
+        self.history_games.append([(g.outcome or "", g.score(cfg)) for g in games])
 
 
 @dataclass(frozen=True)
@@ -137,11 +148,7 @@ class HillClimber:
         state.parent_score, state.parent_samples = score, 1
         state.parent_index = candidates[best].index
         state.accepted += 1
-        state.history_evaluation.append(candidates[best].index)
-        state.history_fitness.append(results[best].fitness)
-        state.history_outcome.append(results[best].outcome or "")
-        state.history_score.append(score)
-        state.history_wave_activity.append(results[best].wave_activity)
+        state.keep(candidates[best].index, results[best], self.cfg)
         return True
 
 

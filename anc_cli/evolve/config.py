@@ -16,6 +16,7 @@ from anc_cli.brain.genome import INITIATOR, GeneLayout
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
 WIN_HEIGHTS = ("ball", "exit")
+POOL_SCORES = ("mean", "min", "q25")  # how the games against several partners score together
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,8 @@ class EvolveConfig:
     win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the gap's
     # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
     effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
+    pool_score: str = "mean"  # against several traces: the "mean" of the games' scores, the
+    # worst ("min") or the lower quartile ("q25")
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -48,6 +51,8 @@ class EvolveConfig:
             raise ValueError(f"resolution must be >= 0, got {self.resolution}")
         if self.win_height not in WIN_HEIGHTS:
             raise ValueError(f"win_height must be one of {WIN_HEIGHTS}, got {self.win_height!r}")
+        if self.pool_score not in POOL_SCORES:
+            raise ValueError(f"pool_score must be one of {POOL_SCORES}, got {self.pool_score!r}")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:

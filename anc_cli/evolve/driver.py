@@ -5,7 +5,8 @@ the stop rules checked after each: the serial run. With a pool it keeps the next
 flight as well (as if the parent were kept, :func:`depth` of them), so no worker waits for the
 slowest game of a generation; once a mutant is accepted, the generations in flight were made
 from the old parent and are thrown away, and the next ones are asked again. So the result does
-not depend on the number of workers.
+not depend on the number of workers. Against several partners each candidate's games are tasks
+of their own, pooled when the generation's results are asked for.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 
 from anc_cli.evolve.climber import Candidate, ClimbState, HillClimber, StopRule
-from anc_cli.evolve.fitness import Evaluation, Problem, evaluate
+from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled
 
 
 class Evaluator:
@@ -47,11 +48,14 @@ class Evaluator:
             self._version.value = version
 
     def submit(self, candidates: list[Candidate]) -> Running:
-        """Start evaluating ``candidates`` (in-process: when their results are asked for)."""
+        """Start evaluating ``candidates`` (in-process: when their results are asked for): one
+        task per candidate and partner."""
         if self._pool is None:
             return Running(self.problem, candidates, None)
+        partners = range(self.problem.partners)
         return Running(self.problem, candidates,
-                       [self._pool.submit(_evaluate_in_worker, c) for c in candidates])
+                       [self._pool.submit(_evaluate_in_worker, c, k)
+                        for c in candidates for k in partners])
 
     def map(self, candidates: list[Candidate]) -> list[Evaluation]:
         """The evaluations of ``candidates``, in their order."""
@@ -78,12 +82,15 @@ class Running:
         self.problem, self.candidates, self.futures = problem, candidates, futures
 
     def results(self) -> list[Evaluation]:
+        partners = self.problem.partners
         if self.futures is None:
-            return [_evaluated(self.problem, c) for c in self.candidates]
-        results = [f.result() for f in self.futures]
-        if any(r is None for r in results):
+            return [pooled([_evaluated(self.problem, c, k) for k in range(partners)])
+                    for c in self.candidates]
+        games = [f.result() for f in self.futures]
+        if any(g is None for g in games):
             raise RuntimeError("a game still wanted was abandoned")  # a bug, never bad input
-        return results
+        return [pooled(games[start:start + partners])
+                for start in range(0, len(games), partners)]
 
     def cancel(self) -> None:
         """Not wanted any more: games not started are dropped (started ones are abandoned by
@@ -127,13 +134,14 @@ def _die_with(parent: int) -> None:
         os._exit(1)
 
 
-def _evaluated(problem: Problem, candidate: Candidate, on_tick=None) -> Evaluation:
-    """A candidate's evaluation, under its noise, labelled with its own index."""
-    return dataclasses.replace(evaluate(problem, candidate.genes, candidate.noise, on_tick),
-                               index=candidate.index)
+def _evaluated(problem: Problem, candidate: Candidate, partner: int,
+               on_tick=None) -> Evaluation:
+    """A candidate's game with ``partner``, under its noise, labelled with its own index."""
+    game = evaluate_game(problem, candidate.genes, candidate.noise, partner, on_tick)
+    return dataclasses.replace(game, index=candidate.index)
 
 
-def _evaluate_in_worker(candidate: Candidate) -> Evaluation | None:
+def _evaluate_in_worker(candidate: Candidate, partner: int) -> Evaluation | None:
     """The evaluation, or None if the run moved to another parent while it played (a
     look-ahead game whose generation will never be told: the watch reads, never changes, the
     game, so every game played to its end is the one the serial run plays)."""
@@ -145,7 +153,7 @@ def _evaluate_in_worker(candidate: Candidate) -> Evaluation | None:
             raise Superseded
 
     try:
-        return _evaluated(_WORKER_PROBLEM, candidate, still_wanted)
+        return _evaluated(_WORKER_PROBLEM, candidate, partner, still_wanted)
     except Superseded:
         return None
 
@@ -163,7 +171,8 @@ def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
     began = time.monotonic() - elapsed_s
     last_checkpoint = time.monotonic()
     replays_parent = climber.cfg.replays_parent
-    ahead = depth(evaluator.workers, climber.cfg.children + replays_parent)
+    ahead = depth(evaluator.workers,
+                  (climber.cfg.children + replays_parent) * evaluator.problem.partners)
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
     evaluator.supersede(climber.state.accepted)  # a resumed run starts at its own parent
     try:

@@ -4,6 +4,13 @@ An evaluation replays the whole trace from t = 0 with one chromosome and one ind
 stream, through the world's tick loop (:func:`anc_cli.sim.episode.play_trace`); its
 :class:`Evaluation` keeps the outcome, the rise and the bending, and :meth:`Evaluation.score`
 is what selection compares.
+
+Against several partners (a problem of several traces) an evaluation is one game per trace,
+each with its own noise stream (:func:`anc_cli.seeding.run_stream`'s ``partner``), and
+:func:`pooled` makes their :class:`Evaluation` s one: its score is the mean (or, with
+``EvolveConfig.pool_score``, the worst or the lower quartile) of the games' scores. Each game
+is a task of its own (:func:`evaluate_game`), so a pool of workers plays one mutant's games
+side by side.
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ import numpy as np
 
 from anc_cli.brain.controller import Brain, NeuralController
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.config import POOL_SCORES, EvolveConfig
 from anc_cli.seeding import run_stream
 from anc_cli.sim.episode import OnTick, play_trace
 from anc_cli.sim.game import WON, EpisodeResult, exit_height
@@ -26,12 +33,28 @@ MAX_BEND = 0.5  # the most wave activity a robot can have: every |u - 0.5| at it
 
 @dataclass(frozen=True)
 class Problem:
-    """Everything an evaluation needs (sent once to each worker)."""
+    """Everything an evaluation needs (sent once to each worker): the partners' traces (one
+    world config), the nets, the wiring and the run's seed."""
 
-    trace: Trace
+    traces: tuple[Trace, ...]
     brain: Brain
     controller: ControllerConfig
     seed: int
+
+    def __post_init__(self) -> None:
+        if not self.traces:
+            raise ValueError("a problem needs at least one trace")
+        if any(t.world != self.traces[0].world for t in self.traces[1:]):
+            raise ValueError("the traces were recorded in different world configs")
+
+    @property
+    def trace(self) -> Trace:
+        """The first partner's trace (its world is every partner's)."""
+        return self.traces[0]
+
+    @property
+    def partners(self) -> int:
+        return len(self.traces)
 
 
 @dataclass(frozen=True)
@@ -46,6 +69,7 @@ class Evaluation:
     wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
     bending_saved_s: float = 0.0  # bend-seconds not spent (see score), s
     exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
+    games: tuple[Evaluation, ...] = ()  # against several partners: each game (pooled)
 
     def score(self, cfg: EvolveConfig) -> float:
         """What selection compares, m: the rise (or the fitness) to ``cfg.resolution``; a won
@@ -70,7 +94,11 @@ class Evaluation:
         and drifts. Games not won gain nothing: until the ball is out the game is to lift it
         at all, and a price on bending there taxed the search for the lift (docs/experiments.md,
         "Where the experiments stand"). The saving is not rounded: of two wins, saving a little more
-        is a little better."""
+        is a little better.
+
+        A pooled evaluation scores its games' scores by ``cfg.pool_score``."""
+        if self.games:
+            return pool_score([game.score(cfg) for game in self.games], cfg.pool_score)
         height = self.rise if cfg.selection == "rise" else self.fitness
         won = self.outcome == WON
         if won and cfg.win_height == "exit" and self.exit_rise is not None:
@@ -83,25 +111,64 @@ class Evaluation:
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int,
-                    noise: str = "noise") -> NeuralController:
-    """The controller of evaluation ``index``: this chromosome, that evaluation's noise (or,
-    with ``noise="fresh"``, fresh draw ``index``)."""
+                    noise: str = "noise", partner: int = 0) -> NeuralController:
+    """The controller of evaluation ``index``'s game with ``partner``: this chromosome, that
+    game's noise (or, with ``noise="fresh"``, fresh draw ``index``'s)."""
     return NeuralController(problem.brain, genes, problem.trace.world, problem.controller,
-                            run_stream(problem.seed, noise, index))
+                            run_stream(problem.seed, noise, index, partner))
 
 
 def evaluate(problem: Problem, genes: np.ndarray, index: int,
              on_tick: OnTick | None = None) -> Evaluation:
-    """Replay the trace from t = 0 with this chromosome and evaluation ``index``'s noise
-    (``on_tick`` watches every tick; it may raise to abandon the game)."""
-    return _played(problem, make_controller(problem, genes, index), index, on_tick)
+    """Replay every partner's trace from t = 0 with this chromosome and evaluation ``index``'s
+    noise (``on_tick`` watches every tick; it may raise to abandon the game): one game, or
+    the games pooled."""
+    return pooled([evaluate_game(problem, genes, index, k, on_tick)
+                   for k in range(problem.partners)])
 
 
-def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation:
+def evaluate_game(problem: Problem, genes: np.ndarray, index: int, partner: int = 0,
+                  on_tick: OnTick | None = None) -> Evaluation:
+    """Evaluation ``index``'s game with partner ``partner`` alone."""
+    controller = make_controller(problem, genes, index, partner=partner)
+    return play_scored(problem.traces[partner], controller, index, on_tick)
+
+
+def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int,
+                   partner: int | None = None) -> Evaluation:
     """Replay with fresh noise ``draw`` (0, 1, ...), from a stream no evaluation of the run
-    uses: how a chromosome does when its luck is not the one it was selected with. The
-    result's index is ``-1 - draw``."""
-    return _played(problem, make_controller(problem, genes, draw, "fresh"), -1 - draw)
+    uses: how a chromosome does when its luck is not the one it was selected with. Every
+    partner's game pooled, or only ``partner``'s. The result's index is ``-1 - draw``."""
+    partners = range(problem.partners) if partner is None else [partner]
+    return pooled([play_scored(problem.traces[k], make_controller(problem, genes, draw, "fresh", k),
+                           -1 - draw) for k in partners])
+
+
+def pool_score(scores: list[float], how: str) -> float:
+    """The score of a set of games: the ``mean`` of theirs, the worst (``min``), or the lower
+    quartile (``q25``, numpy's linear interpolation)."""
+    if how == "mean":
+        return float(np.mean(scores))
+    if how == "min":
+        return float(min(scores))
+    if how == "q25":
+        return float(np.quantile(scores, 0.25))
+    raise ValueError(f"pool score must be one of {POOL_SCORES}, got {how!r}")
+
+
+def pooled(games: list[Evaluation]) -> Evaluation:
+    """One evaluation of a set of games of one chromosome (a single game is itself): the
+    means of fitness, rise and wave activity; won when every game was won, lost when every
+    one was lost; the games kept for the score."""
+    if len(games) == 1:
+        return games[0]
+    outcomes = {game.outcome for game in games}
+    return Evaluation(index=games[0].index, fitness=float(np.mean([g.fitness for g in games])),
+                      outcome=outcomes.pop() if len(outcomes) == 1 else None,
+                      ticks=sum(g.ticks for g in games),
+                      rise=float(np.mean([g.rise for g in games])),
+                      wave_activity=float(np.mean([g.wave_activity for g in games])),
+                      games=tuple(games))
 
 
 def bending_saved(trace: Trace, result: EpisodeResult) -> float:
@@ -114,10 +181,11 @@ def bending_saved(trace: Trace, result: EpisodeResult) -> float:
     return most - result.wave_activity * (result.ticks - result.release_tick) * dt
 
 
-def _played(problem: Problem, controller: NeuralController, index: int,
-            on_tick: OnTick | None = None) -> Evaluation:
-    result = play_trace(problem.trace, controller, on_tick)
+def play_scored(trace: Trace, controller: NeuralController, index: int,
+                on_tick: OnTick | None = None) -> Evaluation:
+    """One game of ``controller`` on ``trace``, as evaluation ``index``."""
+    result = play_trace(trace, controller, on_tick)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
-                      bending_saved_s=bending_saved(problem.trace, result),
-                      exit_rise=exit_height(problem.trace.world) - result.release_height)
+                      bending_saved_s=bending_saved(trace, result),
+                      exit_rise=exit_height(trace.world) - result.release_height)

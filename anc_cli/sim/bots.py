@@ -5,10 +5,17 @@ chosen depth), wait for the wall to settle, and release the ball. Then ``low`` h
 passive wall; ``high`` keeps rolling bulges up the wall to lift the ball, moving in again
 whenever the squeeze slackens. Each bot's seed draws its reaction time, squeeze depth, settling
 time and the ball's release height, so traces of different seeds differ.
+
+Habits come in two spreads. ``narrow`` is the first release's (the shipped ``traces/*.h5``);
+``wide`` spans what people did when they played by hand in the terminal (squeezes of 1-6 cm,
+waits of 0.3-3 s before the release, releases from tick 140 to 370) and, for ``high``, a
+delay before the first bulge and the bend key held and let go in turn (the bulge relaxes while
+it is up): the partners of ``traces/low/`` and ``traces/high/``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,21 +31,40 @@ from anc_cli.sim.world import World, default_ball_start
 TOWARD, STILL = -1, 0
 
 
+SPREADS = ("narrow", "wide")
+
+
 @dataclass(frozen=True)
 class BotHabits:
-    """A bot's personal numbers, drawn from its seed."""
+    """A bot's personal numbers, drawn from its seed. Times in s, lengths in m."""
 
     reaction_s: float  # before the first key
     squeeze_m: float  # foot push-back at which the ball counts as trapped
     settle_s: float  # wait after trapping before releasing
     release_height: float  # ball centre height, m
+    bulge_delay_s: float = 0.0  # (high) wait after the release before the first bulge
+    bulge_hold_s: float = math.inf  # (high) the bend key held this long, then let go ...
+    bulge_pause_s: float = 0.0  # ... for this long (the bulge relaxes), and so on
 
     @classmethod
-    def draw(cls, rng: np.random.Generator, cfg: WorldConfig) -> BotHabits:
-        return cls(reaction_s=float(rng.uniform(0.2, 1.0)),
-                   squeeze_m=float(rng.uniform(0.025, 0.04)),
-                   settle_s=float(rng.uniform(0.8, 1.5)),
-                   release_height=float(cfg.release_height + rng.uniform(-0.05, 0.05)))
+    def draw(cls, rng: np.random.Generator, cfg: WorldConfig,
+             spread: str = "narrow") -> BotHabits:
+        """Draw from the ``narrow`` ranges (the first release's, in its order of draws) or
+        the ``wide`` ones."""
+        if spread == "narrow":
+            return cls(reaction_s=float(rng.uniform(0.2, 1.0)),
+                       squeeze_m=float(rng.uniform(0.025, 0.04)),
+                       settle_s=float(rng.uniform(0.8, 1.5)),
+                       release_height=float(cfg.release_height + rng.uniform(-0.05, 0.05)))
+        if spread != "wide":
+            raise ValueError(f"habits must be one of {SPREADS}, got {spread!r}")
+        return cls(reaction_s=float(rng.uniform(0.2, 2.0)),
+                   squeeze_m=float(rng.uniform(0.012, 0.06)),
+                   settle_s=float(rng.uniform(0.3, 3.0)),
+                   release_height=float(cfg.release_height + rng.uniform(-0.08, 0.08)),
+                   bulge_delay_s=float(rng.uniform(0.0, 1.5)),
+                   bulge_hold_s=float(rng.uniform(0.5, 3.0)),
+                   bulge_pause_s=float(rng.uniform(0.0, 0.8)))
 
 
 class Bot:
@@ -46,9 +72,10 @@ class Bot:
 
     name = "bot"
 
-    def __init__(self, cfg: WorldConfig, rng: np.random.Generator) -> None:
+    def __init__(self, cfg: WorldConfig, rng: np.random.Generator,
+                 spread: str = "narrow") -> None:
         self.cfg = cfg
-        self.habits = BotHabits.draw(rng, cfg)
+        self.habits = BotHabits.draw(rng, cfg, spread)
         self._trapped_tick: int | None = None
 
     def ball_start(self) -> tuple[float, float]:
@@ -83,20 +110,34 @@ class HighBot(Bot):
 
     def after_release(self, world: World) -> HumanAction:
         slack = world.foot.compression(self.cfg) < 0.5 * self.habits.squeeze_m
-        return HumanAction(move=TOWARD if slack else STILL, bend=+1)
+        move = TOWARD if slack else STILL
+        return HumanAction(move=move, bend=+1 if self._bending(world) else 0)
+
+    def _bending(self, world: World) -> bool:
+        """Whether the bend key is down: after the delay, held and let go in turn."""
+        habits = self.habits
+        since = (world.tick - (world.release_tick or 0)) * self.cfg.control_dt
+        if since < habits.bulge_delay_s:
+            return False
+        if math.isinf(habits.bulge_hold_s):
+            return True
+        phase = (since - habits.bulge_delay_s) % (habits.bulge_hold_s + habits.bulge_pause_s)
+        return phase < habits.bulge_hold_s
 
 
 BOTS = {"low": LowBot, "high": HighBot}
 
 
 def record_bot(name: str, cfg: WorldConfig, seed: int, seconds: float,
-               controller: Controller | None = None) -> tuple[Trace, EpisodeResult]:
-    """Let bot ``name`` play for ``seconds`` beside ``controller`` (default: straight).
+               controller: Controller | None = None,
+               spread: str = "narrow") -> tuple[Trace, EpisodeResult]:
+    """Let bot ``name`` with habits of ``spread`` play for ``seconds`` beside ``controller``
+    (default: straight).
 
     Returns the trace of the keys it pressed and how its own game went. The game is played to
     the end of the time, whatever happens, so the trace has its full length.
     """
-    bot = BOTS[name](cfg, bot_stream(seed))
+    bot = BOTS[name](cfg, bot_stream(seed), spread)
     world = World(cfg, bot.ball_start())
     ticks = int(round(seconds / cfg.control_dt))
     keys = np.zeros((ticks, 2), dtype=np.int8)
@@ -108,5 +149,6 @@ def record_bot(name: str, cfg: WorldConfig, seed: int, seconds: float,
                          on_tick=log)
     trace = Trace(move=keys[:, 0].copy(), bend=keys[:, 1].copy(),
                   release_tick=result.release_tick, ball_start=world.ball_start,
-                  producer=f"bot:{name}", world=cfg)
+                  producer=f"bot:{name}" + ("" if spread == "narrow" else f":{spread}"),
+                  world=cfg)
     return trace, result

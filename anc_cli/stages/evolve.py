@@ -32,9 +32,9 @@ from anc_cli.store.weights import load_brain
 
 @dataclass(frozen=True)
 class EvolveRequest:
-    """What ``anc evolve`` was asked."""
+    """What ``anc evolve`` was asked: the traces are the partners, the first is partner 0."""
 
-    trace: Path
+    traces: tuple[Path, ...]
     weights_dir: Path
     out: Path
     seed: int = 0
@@ -49,13 +49,30 @@ class EvolveRequest:
 Progress = Callable[[ClimbState, float], None]
 
 
-def load_problem(trace_path: Path, weights_dir: Path, controller: ControllerConfig,
-                 seed: int) -> tuple[Problem, list[InputRef]]:
-    """The problem of a run (trace, nets, wiring, seed) and the provenance of its inputs."""
-    trace = read_trace(trace_path)
-    brain, weight_refs = load_brain(weights_dir, trace.world)
-    problem = Problem(trace=trace, brain=brain, controller=controller, seed=seed)
-    return problem, [input_ref(trace_path), *weight_refs]
+def load_problem(trace_paths: tuple[Path, ...], weights_dir: Path,
+                 controller: ControllerConfig, seed: int) -> tuple[Problem, list[InputRef]]:
+    """The problem of a run (traces, nets, wiring, seed) and the provenance of its inputs.
+
+    ArtefactError for no trace, one given twice (the same contents under any name), two with
+    one file name (the artefact names its inputs by it), or traces of different worlds."""
+    if not trace_paths:
+        raise ArtefactError(Path("--trace"), "no trace to evolve against")
+    refs = [input_ref(path) for path in trace_paths]
+    seen: dict[str, Path] = {}
+    for path, ref in zip(trace_paths, refs, strict=True):
+        if ref.sha256 in seen:
+            raise ArtefactError(path, f"is given twice (the same trace as {seen[ref.sha256]})")
+        if any(other.name == path.name for other in seen.values()):
+            raise ArtefactError(path, "shares its file name with another trace of the set")
+        seen[ref.sha256] = path
+    traces = tuple(read_trace(path) for path in trace_paths)
+    for path, trace in zip(trace_paths[1:], traces[1:], strict=True):
+        if trace.world != traces[0].world:
+            raise ArtefactError(path, f"was recorded in another world config than "
+                                      f"{trace_paths[0]}")
+    brain, weight_refs = load_brain(weights_dir, traces[0].world)
+    problem = Problem(traces=traces, brain=brain, controller=controller, seed=seed)
+    return problem, [*refs, *weight_refs]
 
 
 def layout_of(problem: Problem) -> GeneLayout:
@@ -71,7 +88,7 @@ def initial_of(problem: Problem) -> np.ndarray:
 
 def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:
     """Run (or resume) an evolution; returns the summary written into the artefact."""
-    problem, inputs = load_problem(request.trace, request.weights_dir, request.controller,
+    problem, inputs = load_problem(request.traces, request.weights_dir, request.controller,
                                    request.seed)
     trace, layout = problem.trace, layout_of(problem)
     record = _resumable(request, inputs) if request.resume and request.out.exists() else None
@@ -123,8 +140,17 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "workers": request.workers,
         "children": request.evolve.children,
         "stopped": reasons,
-        "trace": str(request.trace),
+        "trace": str(request.traces[0]),
+        "traces": [str(path) for path in request.traces],
+        **_partner_summary(state),
     }
+
+
+def _partner_summary(state: ClimbState) -> dict[str, Any]:
+    """The best's games against each partner: how many it won, and each one's outcome."""
+    games = state.history_games[-1]
+    return {"partners": len(games), "partner_wins": sum(o == WON for o, _ in games),
+            "partner_outcomes": [o for o, _ in games]}
 
 
 def _first_win(state: ClimbState) -> int | None:
@@ -144,6 +170,9 @@ def _resumable(request: EvolveRequest, inputs: list[InputRef]) -> EvolutionRecor
     if record.controller != request.controller:
         raise ArtefactError(record.path, "was run with another controller config")
     recorded = {(ref.kind, Path(ref.path).name): ref.sha256 for ref in record.inputs}
+    traces = [Path(ref.path).name for ref in record.inputs if ref.kind == "trace"]
+    if traces != [Path(ref.path).name for ref in inputs if ref.kind == "trace"]:
+        raise ArtefactError(record.path, f"was run against the traces {', '.join(traces)}")
     for ref in inputs:
         if recorded.get((ref.kind, Path(ref.path).name)) != ref.sha256:
             raise ArtefactError(record.path, f"was run on another {Path(ref.path).name} "

@@ -18,7 +18,13 @@ import numpy as np
 
 from anc_cli.brain.controller import Brain, NeuralController
 from anc_cli.evolve.climber import chromosome_at, noise_index
-from anc_cli.evolve.fitness import Problem, evaluate_fresh, make_controller
+from anc_cli.evolve.fitness import (
+    Evaluation,
+    Problem,
+    evaluate_fresh,
+    make_controller,
+    play_scored,
+)
 from anc_cli.sim.baselines import make_baseline
 from anc_cli.sim.episode import play_trace
 from anc_cli.sim.game import WON, EpisodeResult
@@ -159,10 +165,16 @@ class EvolvedRobot:
     stored_fitness: float | None  # what evolve measured, when replaying on the run's own trace
     inputs: list[InputRef]
     trace_path: Path
+    partner: int = 0  # the trace's partner number in the run (0 for one it never played)
 
     def controller(self) -> NeuralController:
-        """Its controller for one game, with the noise of the evaluation that measured it."""
-        return make_controller(self.problem, self.genes, self.noise)
+        """Its controller for one game, with the noise of the evaluation that measured it (of
+        its game with this partner, when the trace is one of the run's)."""
+        return make_controller(self.problem, self.genes, self.noise, partner=self.partner)
+
+    def evaluation(self) -> Evaluation:
+        """Its game on the trace, scored as evolution scores one game."""
+        return play_scored(self.problem.trace, self.controller(), self.index)
 
 
 def evolved_robot(artefact: Path, trace_path: Path | None = None,
@@ -170,20 +182,24 @@ def evolved_robot(artefact: Path, trace_path: Path | None = None,
     """The best chromosome of a run (or its ``accepted``-th accepted one; 0 is the initial),
     with the trace (default: the run's own) and the weights it was evolved with."""
     record = read_evolution(artefact)
-    own_trace = record.input_of("trace")
-    trace_path = trace_path or Path(own_trace.path)
+    own_traces = [ref.sha256 for ref in record.inputs if ref.kind == "trace"]
+    trace_path = trace_path or Path(record.input_of("trace").path)
     trace = read_trace(trace_path)
     if trace.world != record.world:
         raise ArtefactError(trace_path, f"was recorded in another world config than {artefact}")
     brain, weight_refs = _recorded_brain(record, weights_dir, trace)
     genes, index, fitness = _chosen(record, accepted)
-    on_own_trace = input_ref(trace_path).sha256 == own_trace.sha256
-    problem = Problem(trace=trace, brain=brain, controller=record.controller, seed=record.seed)
+    sha = input_ref(trace_path).sha256
+    partner = own_traces.index(sha) if sha in own_traces else None
+    problem = Problem(traces=(trace,), brain=brain, controller=record.controller,
+                      seed=record.seed)
+    # a run against one trace stores its game's fitness; against several, their mean
+    alone = partner is not None and len(own_traces) == 1
     return EvolvedRobot(problem=problem, genes=genes, index=index,
                         noise=noise_index(index, record.evolve),
-                        stored_fitness=fitness if on_own_trace else None,
+                        stored_fitness=fitness if alone else None,
                         inputs=[input_ref(artefact), input_ref(trace_path), *weight_refs],
-                        trace_path=trace_path)
+                        trace_path=trace_path, partner=partner or 0)
 
 
 def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None,

@@ -5,7 +5,9 @@ the run started; ``history/evaluation`` (A,) the evaluation index of each accept
 (0 is the initial one) and ``history/fitness`` (A,) its fitness, m; ``history/score`` (A,) what
 selection compared (the rise, m, by default); ``history/outcome`` (A,) won, lost or empty;
 ``history/wave_activity`` (A,) how much it bent, mean |u - 0.5| (NaN in runs made before it was
-kept);
+kept); ``history/game_outcome`` and ``history/game_score`` (A, P) each of its games against the
+run's P partners (the traces, in ``inputs`` order; made from the outcome and score in runs made
+before them, which had one partner);
 ``genome/names`` (192,) each gene's name. ``config`` holds the climber, controller and world
 configs and the gene layout (its blocks and their shapes: the one record of the chromosome's
 shape, read back from here, never rebuilt from defaults); ``meta`` the counts, the best's
@@ -84,6 +86,10 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
         "history/outcome": np.array(state.history_outcome, dtype=str),
         "history/score": np.array(state.history_score, dtype=float),
         "history/wave_activity": np.array(state.history_wave_activity, dtype=float),
+        "history/game_outcome": np.array([[o for o, _ in games] for games in state.history_games],
+                                         dtype=str),
+        "history/game_score": np.array([[v for _, v in games] for games in state.history_games],
+                                       dtype=float),
         "genome/names": np.array(layout.names(), dtype=str),
     }
     config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
@@ -113,6 +119,19 @@ def _history_wave(artefact) -> list[float]:
     return [math.nan] * len(artefact["history/evaluation"])
 
 
+def _history_games(artefact, outcomes: list[str], scores: list[float]
+                   ) -> list[list[tuple[str, float]]]:
+    """``history/game_*``, or each accepted chromosome's one game in a run made before them."""
+    if "history/game_outcome" not in artefact:
+        return [[(o, v)] for o, v in zip(outcomes, scores, strict=True)]
+    outcome, score = artefact["history/game_outcome"], artefact["history/game_score"]
+    if outcome.ndim != 2 or outcome.shape != score.shape:
+        raise ValueError(f"history/game_outcome {outcome.shape} and history/game_score "
+                         f"{score.shape} are not one (accepted, partners) table")
+    return [[(str(o), float(v)) for o, v in zip(row_o, row_v, strict=True)]
+            for row_o, row_v in zip(outcome, score, strict=True)]
+
+
 def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
     """Read an evolution artefact; ArtefactError on any inconsistency."""
     artefact = read_artefact(path, EVOLUTION.kind)
@@ -136,6 +155,8 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
             history_score=[float(v) for v in artefact["history/score"]],
             history_wave_activity=_history_wave(artefact),
         )
+        state.history_games = _history_games(artefact, state.history_outcome,
+                                             state.history_score)
         elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
         layout = GeneLayout.from_dict(artefact.config["layout"])
     except (KeyError, TypeError, ValueError) as err:
@@ -145,9 +166,13 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
         raise ArtefactError(where, f"best chromosome has {state.parent.size} genes, "
                                    f"the layout needs {layout.size}")
     lengths = {len(v) for v in (state.history_evaluation, state.history_fitness,
-                                 state.history_wave_activity)}
+                                 state.history_wave_activity, state.history_games)}
     if len(lengths) != 1:
         raise ArtefactError(where, "the history/ datasets differ in length")
+    partners = sum(ref.kind == "trace" for ref in artefact.inputs)
+    if any(len(games) != partners for games in state.history_games):
+        raise ArtefactError(where, f"history/game_* has not one game for each of its "
+                                   f"{partners} traces")
     return EvolutionRecord(path=where, state=state, initial=np.asarray(artefact["initial"]),
                            evolve=evolve, controller=controller, world=world, layout=layout,
                            seed=artefact.seed, inputs=artefact.inputs, elapsed_s=elapsed,
