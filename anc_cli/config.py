@@ -93,6 +93,11 @@ class ControllerConfig:
     position_gain: float = 0.3  # the 3-flop's drive is position_gain * (q @ W3)
     initiator_gene: bool = False  # an extension: ball_weight is a 193rd gene, evolved from
     # its value here (genome.py); SPEC's chromosome (False) has 192
+    touch_gene: bool = False  # an extension: the summed touch readings drive 5-flop neuron 3
+    # by touch_gain * (sum(s) - threshold), the threshold a gene evolved from touch_threshold
+    touch_gain: float = 3.0  # drive per unit of summed readings
+    touch_threshold: float = 3.65  # the starting threshold: a pinned ball reads 3.49-3.57 in
+    # sum against a released, squeezed one's 3.73-3.85 (traces/low/train, beside straight)
 
     def __post_init__(self) -> None:
         if self.timing_period < 2 or self.flop_period < 2:

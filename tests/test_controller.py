@@ -141,3 +141,43 @@ def test_a_hand_made_w3_decides_the_low_trace_game(command, outcome):
     genes = layout.ravel(blocks)
     outcomes = {evaluate_fresh(problem, genes, draw).outcome for draw in range(3)}
     assert outcomes == {outcome}
+
+
+def test_the_touch_gene_holds_the_wave_until_the_ball_is_pressed_into_the_body(brain):
+    """With the touch gene at its starting threshold, a pinned ball (the shipped low trace
+    before its release) seldom starts the wave; once the wall presses the released ball into
+    the body, it does, most cycles. Without the gene the wave runs from the first cycle."""
+    from anc_cli.store.trace import read_trace
+
+    trace = read_trace(GOLDEN.parent.parent / "traces" / "low.h5")
+    touch = ControllerConfig(touch_gene=True)
+    layout = GeneLayout.for_robot(touch_gene=True)
+    genes = initial_chromosome(layout, brain.wave.weights[0], np.random.default_rng(0),
+                               touch_threshold=touch.touch_threshold)
+    shares = {}
+    for name, cfg, chromosome in (("touch", touch, genes), ("spec", FIXED, initial(brain))):
+        controller = NeuralController(brain, chromosome, CFG, cfg, np.random.default_rng(3))
+        states = np.array(_behaviours(trace, controller))[29::30]
+        cut = trace.release_tick // 30
+        shares[name] = (np.mean(states[1:cut] == WAVE), np.mean(states[cut + 1:] == WAVE))
+    assert shares["touch"][0] < 0.2 < 0.6 < shares["touch"][1]
+    assert shares["spec"][0] > 0.6
+
+
+def test_the_touch_drive_is_gain_times_the_sum_above_the_threshold():
+    from anc_cli.brain.controller import _flop5_weights, _touch_weights
+
+    weights = _touch_weights(_flop5_weights(0.03, 0.2), gain=3.0, threshold=3.65)
+    drive = np.array([1.0, 0.9, 3.8]) @ weights
+    assert drive[WAVE] == pytest.approx(0.2 * 0.9 + 3.0 * (3.8 - 3.65))
+    assert drive[DEFAULT] == 0.03 and drive[[1, 3, 4]].tolist() == [0.0, 0.0, 0.0]
+
+
+def _behaviours(trace, controller) -> list[int]:
+    """The latched 5-flop state of every tick of a game on ``trace``."""
+    from anc_cli.sim.episode import play_trace
+
+    seen: list[int] = []
+    play_trace(trace, controller, lambda world, outputs, action: seen.append(
+        controller.last.behaviour))
+    return seen

@@ -57,3 +57,24 @@ def test_the_initiator_gene_starts_at_the_fixed_weight_and_changes_no_other_gene
     with pytest.raises(ValueError, match="ball_weight"):
         initial_chromosome(GeneLayout.for_robot(initiator_gene=True), wave_w0,
                            np.random.default_rng(2))
+
+
+def test_the_touch_gene_comes_before_the_initiator_which_stays_last():
+    from anc_cli.brain.genome import TOUCH
+
+    layout = GeneLayout.for_robot(initiator_gene=True, touch_gene=True)
+    assert layout.size == 194 and layout.names()[-2:] == ["flop5_touch[0,0]", "flop5_ball[0,0]"]
+    assert GeneLayout.from_dict(layout.to_dict()) == layout and layout.has(TOUCH)
+    wave_w0 = np.random.default_rng(1).normal(size=(16, 9))
+    genes = initial_chromosome(layout, wave_w0, np.random.default_rng(2), ball_weight=0.2,
+                               touch_threshold=3.65)
+    spec = initial_chromosome(GeneLayout.for_robot(), wave_w0, np.random.default_rng(2))
+    assert np.array_equal(genes[:192], spec) and list(genes[192:]) == [3.65, 0.2]
+    with pytest.raises(ValueError, match="threshold"):
+        initial_chromosome(GeneLayout.for_robot(touch_gene=True), wave_w0,
+                           np.random.default_rng(2))
+    bad = {"blocks": [{"name": "w3", "shape": [16, 3]}, {"name": "wave_w0", "shape": [16, 9]},
+                      {"name": "flop5_ball", "shape": [1, 1]},
+                      {"name": "flop5_touch", "shape": [1, 1]}]}
+    with pytest.raises(ValueError, match="optional"):
+        GeneLayout.from_dict(bad)

@@ -191,8 +191,23 @@ def test_replay_on_a_set_gives_each_traces_outcome_and_the_win_rate(runner, two_
     table = runner.invoke(app, ["replay", "--baseline", "wave", "--trace", str(partners)])
     assert table.exit_code == 0 and "won" in table.output and "b-bot.h5" in table.output
     refused = runner.invoke(app, ["replay", str(two_partner_run), "--trace", str(partners),
-                                  "--out", "x.h5"])
+                                  "--gif", "x.gif"])
     assert "against a set of traces" in one_error_line(refused)
+
+
+def test_a_set_replay_is_written_as_a_partners_artefact(runner, partners, tmp_path):
+    from anc_cli.store.partners import read_partners
+
+    out = tmp_path / "wave-on-partners.h5"
+    result = runner.invoke(app, ["replay", "--baseline", "wave", "--trace", str(partners),
+                                 "--out", str(out), "--quiet", "--json"])
+    assert result.exit_code == 0, result.output
+    back, printed = read_partners(out), json.loads(result.stdout)
+    assert back["wins"] == printed["wins"] and back["controller"] == "wave"
+    assert back["outcomes"] == [g["outcome"] for g in printed["games"]]
+    assert [Path(p).name for p in back["traces_played"]] == ["a-low.h5", "b-bot.h5"]
+    info = runner.invoke(app, ["info", str(out), "--json"])
+    assert info.exit_code == 0 and json.loads(info.stdout)["kind"] == "partners"
 
 
 # ------------------------------------------------------------------ the bots

@@ -32,6 +32,10 @@ def pipeline(short_trace, tmp_path_factory) -> Path:
     for net in NETS:
         shutil.copy(GOLDEN / f"{net}.h5", folder / f"{net}.h5")
     trace = shutil.copy(short_trace, folder.parent / "low.h5")
+    held_out = folder.parent / "sets" / "low" / "held-out"
+    held_out.mkdir(parents=True)
+    shutil.copy(short_trace, held_out / "a.h5")
+    shutil.copy(ROOT / "traces" / "low" / "held-out" / "bot-152.h5", held_out / "b.h5")
     commands = [
         ["evolve", "--trace", str(trace), "--weights-dir", str(folder), "--evaluations", "4",
          "--workers", "1", "--out", str(folder / "evolved-low.h5"), "--quiet"],
@@ -41,6 +45,10 @@ def pipeline(short_trace, tmp_path_factory) -> Path:
          str(folder / "replay-low-noball.h5"), "--quiet"],
         *[["replay", "--baseline", b, "--trace", str(trace), "--out",
            str(folder / f"replay-low-{b}.h5"), "--quiet"] for b in ("straight", "wave")],
+        ["replay", str(folder / "evolved-low.h5"), "--trace", str(held_out), "--draws", "1",
+         "--out", str(folder / "partners-low.h5"), "--quiet"],
+        ["replay", "--baseline", "wave", "--trace", str(held_out), "--out",
+         str(folder / "partners-low-wave.h5"), "--quiet"],
     ]
     for args in commands:
         result = runner.invoke(app, args)
@@ -62,6 +70,11 @@ def test_report_writes_valid_figures_and_pages(runner, pipeline, tmp_path):
     page = (out / "index.html").read_text()
     referenced = re.findall(r"""(?:src|href)=['"]([^'"]+)['"]""", page)
     assert summary["animations"] == {"low": "replay-low.gif"}
+    table = summary["generalisation"]
+    assert [(r["set"], r["robot"], r["traces"]) for r in table] == [
+        ("low/held-out", "evolved-low", 2), ("low/held-out", "wave", 2)]
+    assert table[0]["fresh_draws"] == 1 and 0 <= table[1]["win_rate"] <= 1
+    assert "Generalisation" in page and "low/held-out" in (out / "report.md").read_text()
     assert sorted(referenced) == sorted([*summary["figures"].values(), "replay-low.gif"])
     assert all((out / ref).is_file() for ref in referenced)
     markdown = (out / "report.md").read_text()

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from anc_cli.brain import timing
-from anc_cli.brain.genome import INITIATOR, GeneLayout
+from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 from anc_cli.brain.mlp import MLP, forward
 from anc_cli.brain.nflop import NFlop, NFlopConfig, NoiseStream, noise_scale
 from anc_cli.config import ControllerConfig, WorldConfig
@@ -81,14 +81,17 @@ class NeuralController:
     def __init__(self, brain: Brain, genes: np.ndarray, world_cfg: WorldConfig,
                  cfg: ControllerConfig, rng: np.random.Generator) -> None:
         n = world_cfg.n_joints
-        layout = GeneLayout.for_robot(n, brain.wave.sizes[1], cfg.initiator_gene)
+        layout = GeneLayout.for_robot(n, brain.wave.sizes[1], cfg.initiator_gene,
+                                      cfg.touch_gene)
         blocks = layout.unravel(genes)
         ball_weight = (initiator_weight(blocks[INITIATOR]) if cfg.initiator_gene
                        else cfg.ball_weight)
         self.brain, self.cfg = brain, cfg
         self.wave_net = MLP([blocks["wave_w0"], *brain.wave.weights[1:]], list(brain.wave.biases))
-        self.flop5 = NFlop(_flop(5, cfg.flop_period),
-                           _flop5_weights(cfg.default_weight, ball_weight))
+        weights = _flop5_weights(cfg.default_weight, ball_weight)
+        if cfg.touch_gene:  # a third input, the summed touch, and a bias from the constant 1
+            weights = _touch_weights(weights, cfg.touch_gain, float(blocks[TOUCH].item()))
+        self.flop5 = NFlop(_flop(5, cfg.flop_period), weights)
         self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
         # both n-flops draw from the one stream, the 5-flop's kicks first each tick; fetched
         # in blocks, they are the numbers a draw a tick would give (NoiseStream)
@@ -104,7 +107,8 @@ class NeuralController:
         p = float(forward(self.brain.presence, sensors)[0])
         q = forward(self.brain.position, sensors)
         five, three = self.flop5, self.flop3
-        five.advance(np.array([1.0, p]), self.noise)
+        inputs = [1.0, p, float(sensors.sum())] if self.cfg.touch_gene else [1.0, p]
+        five.advance(np.array(inputs), self.noise)
         three.advance(q, self.noise)
         if five.state == WAVE and three.cycle_end and three.state >= 0:
             command = np.eye(3)[three.state]
@@ -154,3 +158,12 @@ def _flop5_weights(default_weight: float, ball_weight: float) -> np.ndarray:
     weights[0, DEFAULT] = default_weight
     weights[1, WAVE] = ball_weight
     return weights
+
+
+def _touch_weights(weights: np.ndarray, gain: float, threshold: float) -> np.ndarray:
+    """(constant 1, p) -> 5 neurons, extended by the summed touch (a third input): neuron 3
+    gains ``gain * (sum(s) - threshold)``."""
+    extended = np.vstack([weights, np.zeros((1, 5))])
+    extended[0, WAVE] = -gain * threshold
+    extended[2, WAVE] = gain
+    return extended

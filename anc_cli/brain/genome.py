@@ -8,6 +8,12 @@ An extension, off unless asked for (``ControllerConfig.initiator_gene``): a 193r
 ``flop5_ball[0,0]``, the weight of the ball's presence p into the 5-flop's neuron 3, the one
 that starts the wave. Under SPEC's 192 genes that weight is fixed, and while the ball touches
 the body the share of cycles state 3 wins is the same for every chromosome.
+
+Another (``ControllerConfig.touch_gene``): ``flop5_touch[0,0]``, the threshold of the summed
+touch readings above which they drive neuron 3 (``touch_gain * (sum(s) - threshold)``). A ball
+pinned beside the body and one the wall presses into it read differently in sum, and p, which
+saturates, does not tell them apart: with it the wave can wait for the release. It comes
+before the initiator gene, which stays the chromosome's last.
 """
 
 from __future__ import annotations
@@ -16,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-INITIATOR = "flop5_ball"  # the optional block: presence p -> 5-flop neuron 3
-BLOCKS = ("w3", "wave_w0", INITIATOR)  # every block a layout may hold, in layout order
+INITIATOR = "flop5_ball"  # an optional block: presence p -> 5-flop neuron 3
+TOUCH = "flop5_touch"  # an optional block: the summed touch's threshold into 5-flop neuron 3
+BLOCKS = ("w3", "wave_w0", TOUCH, INITIATOR)  # every block a layout may hold, in layout order
 
 
 @dataclass(frozen=True)
@@ -40,9 +47,12 @@ class GeneLayout:
 
     @classmethod
     def for_robot(cls, n_joints: int = 16, wave_hidden: int = 9,
-                  initiator_gene: bool = False) -> GeneLayout:
-        """SPEC's layout; with ``initiator_gene`` the 5-flop's ball weight is appended."""
+                  initiator_gene: bool = False, touch_gene: bool = False) -> GeneLayout:
+        """SPEC's layout; with ``touch_gene`` the touch threshold and with ``initiator_gene``
+        the 5-flop's ball weight are appended."""
         blocks = [Block("w3", (n_joints, 3)), Block("wave_w0", (n_joints, wave_hidden))]
+        if touch_gene:
+            blocks.append(Block(TOUCH, (1, 1)))
         if initiator_gene:
             blocks.append(Block(INITIATOR, (1, 1)))
         return cls(tuple(blocks))
@@ -89,7 +99,8 @@ class GeneLayout:
             blocks.append(Block(name, shape))  # type: ignore[arg-type]
         layout, names = cls(tuple(blocks)), [b.name for b in blocks]
         if names[:2] != ["w3", "wave_w0"] or names != [n for n in BLOCKS if n in names]:
-            raise ValueError(f"gene blocks {names} are not w3, wave_w0 and optional {INITIATOR}")
+            raise ValueError(f"gene blocks {names} are not w3, wave_w0 and optional {TOUCH} "
+                             f"and {INITIATOR}")
         if "size" in values and int(values["size"]) != layout.size:
             raise ValueError(f"gene blocks add up to {layout.size}, not {values['size']}")
         return layout
@@ -99,11 +110,17 @@ class GeneLayout:
 
 
 def initial_chromosome(layout: GeneLayout, wave_w0: np.ndarray, rng: np.random.Generator,
-                       ball_weight: float | None = None) -> np.ndarray:
+                       ball_weight: float | None = None,
+                       touch_threshold: float | None = None) -> np.ndarray:
     """SPEC §6: W3 uniform in [-0.5, 0.5], the wave genes as pretrained; the initiator gene,
-    if the layout has one, at the fixed controller's ``ball_weight``."""
+    if the layout has one, at the fixed controller's ``ball_weight``, and the touch gene at
+    ``touch_threshold``."""
     w3 = layout.blocks[0]
     matrices = {"w3": rng.uniform(-0.5, 0.5, size=w3.shape), "wave_w0": wave_w0}
+    if layout.has(TOUCH):
+        if touch_threshold is None:
+            raise ValueError("a layout with the touch gene needs its starting threshold")
+        matrices[TOUCH] = np.full((1, 1), touch_threshold)
     if layout.has(INITIATOR):
         if ball_weight is None:
             raise ValueError("a layout with the initiator gene needs its starting ball_weight")

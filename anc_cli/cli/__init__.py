@@ -1,8 +1,9 @@
 """The command line: the typer app, its tables and progress, and the terminal views.
 
 ``app`` (the typer app: errors as one line, shared options, the entry point), ``commands``
-(one function per ``anc`` command), ``render`` (rich tables and progress bars) and ``screen``
-(the world live in the terminal through rich). typer, click and rich are imported here and
+(one function per ``anc`` command), ``partners`` (a replay against a set of traces),
+``render`` (rich tables and progress bars) and ``screen`` (the world live in the terminal
+through rich). typer, click and rich are imported here and
 nowhere else.
 
 May import: any package of anc_cli.

@@ -19,10 +19,10 @@ from anc_cli.cli.app import (
     app,
     report_result,
 )
+from anc_cli.cli.partners import replay_set
 from anc_cli.cli.render import (
     evolve_progress,
     render_info,
-    render_partners,
     render_pretrain,
     render_report,
     stage_progress,
@@ -34,7 +34,7 @@ from anc_cli.evolve.config import EvolveConfig
 from anc_cli.sim.baselines import BASELINES
 from anc_cli.sim.bots import BOTS, SPREADS, record_bot
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
-from anc_cli.stages.partners import play_set, trace_set
+from anc_cli.stages.partners import trace_set
 from anc_cli.stages.pretrain import pretrain_net
 from anc_cli.stages.record import player_robot
 from anc_cli.stages.replay import replay_baseline, replay_evolved
@@ -208,6 +208,11 @@ def evolve(
         "--initiator-gene", help="Also evolve the 5-flop's ball weight (presence -> state 3, "
         "the wave's initiator) from its fixed value: 193 genes, an extension of SPEC's 192.")]
     = False,
+    touch_gene: Annotated[bool, typer.Option(
+        "--touch-gene", help="Also evolve a threshold on the summed touch readings that drives "
+        "the wave's initiator (a ball pressed into the body reads more than a pinned one): the "
+        "wave can wait for the release. An extension: one more gene.")]
+    = False,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -235,7 +240,8 @@ def evolve(
                                                   win_height=win_height,
                                                   effort_cost=effort_cost,
                                                   pool_score=pool_score),
-                            controller=ControllerConfig(initiator_gene=initiator_gene),
+                            controller=ControllerConfig(initiator_gene=initiator_gene,
+                                                        touch_gene=touch_gene),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)
@@ -258,8 +264,8 @@ def replay(
     = None,
     trace_paths: Annotated[list[Path] | None, typer.Option(
         "--trace", help="Trace to replay (default: the one the artefact was evolved on). "
-        "Give it again, or a folder, for a set: each trace's outcome and the win rate, no "
-        "trajectory.")]
+        "Give it again, or a folder, for a set: each trace's outcome and the win rate (--out "
+        "then writes a partners artefact).")]
     = None,
     baseline: Annotated[str | None, typer.Option(
         "--baseline", help="Reference controller instead of an artefact: straight or wave.")]
@@ -297,10 +303,10 @@ def replay(
     """
     traces = trace_set(trace_paths) if trace_paths else ()
     if len(traces) > 1 or (trace_paths and any(p.is_dir() for p in trace_paths)):
-        if out or gif or view or no_ball or accepted is not None:
-            raise CliError("against a set of traces: no --out, --gif, --view, --no-ball or "
+        if gif or view or no_ball or accepted is not None:
+            raise CliError("against a set of traces: no --gif, --view, --no-ball or "
                            "--accepted (replay one trace for those)")
-        _replay_set(traces, artefact, baseline, weights_dir, draws, as_json, quiet)
+        replay_set(traces, artefact, baseline, weights_dir, draws, out, as_json, quiet)
         return
     trace_path = traces[0] if traces else None
     if draws and (artefact is None or no_ball):
@@ -333,24 +339,6 @@ def replay(
     if view:
         play_trajectory(arrays, world_cfg, played.result.outcome, speed)
     report_result(played.summary, as_json, quiet)
-
-
-def _replay_set(traces: tuple[Path, ...], artefact: Path | None, baseline: str | None,
-                weights_dir: Path | None, draws: int, as_json: bool, quiet: bool) -> None:
-    if artefact is not None and baseline is not None:
-        raise CliError("give an evolution artefact or --baseline, not both")
-    if artefact is None and draws:
-        raise CliError("--draws needs an evolution artefact")
-    name = baseline or ("straight" if artefact is None else None)
-    if name is not None and name not in BASELINES:
-        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
-    with stage_progress(quiet) as progress:
-        summary = play_set(traces, artefact, name, weights_dir, draws,
-                           on_trace=lambda k: progress("traces", k, len(traces)))
-    if as_json or quiet:
-        report_result(summary, as_json, quiet)
-    else:
-        render_partners(summary)
 
 
 @app.command(epilog="Examples: anc report ; anc report artefacts/paper --out /tmp/paper-report "

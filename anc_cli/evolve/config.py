@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anc_cli.brain.genome import INITIATOR, GeneLayout
+from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
@@ -73,9 +73,12 @@ class EvolveConfig:
         its noise and takes W3's size. Its effect is a step: with the ball touching, state 3
         wins every cycle above a weight of about 0.1 and 6 % of them at 0 (the default mode's
         spontaneous share), and it starts at 0.2, so steps of +-0.1 must cross a plateau
-        before the share moves."""
+        before the share moves.
+
+        The touch gene is a threshold in summed readings, whose pinned and released values lie
+        0.2 apart: it takes the wave genes' size."""
         sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size,
-                 INITIATOR: self.w3_mutation_size}
+                 INITIATOR: self.w3_mutation_size, TOUCH: self.mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
                                for block in layout.blocks])
 

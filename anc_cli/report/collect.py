@@ -1,7 +1,9 @@
 """Find and sort the artefacts of a pipeline folder: nets, evolution runs and replays.
 
 Experiments are keyed by their trace's file stem (``low``, ``high``): an evolution run by the
-trace it was evolved on, a trajectory by its ``trace`` input. Everything the report shows is
+trace it was evolved on, a trajectory by its ``trace`` input. Runs against several traces and
+robots played on sets of traces (``partners`` artefacts) are kept apart, for the
+generalisation table. Everything the report shows is
 computed here from the artefacts, so the figures, the tables and ``--json`` agree.
 """
 
@@ -18,6 +20,7 @@ from anc_cli.config import ControllerConfig, WorldConfig, from_dict
 from anc_cli.stages.analysis import behaviour_figures
 from anc_cli.store.evolution import EVOLUTION
 from anc_cli.store.format import Artefact, ArtefactError, read_artefact
+from anc_cli.store.partners import PARTNERS
 from anc_cli.store.trajectory import TRAJECTORY
 from anc_cli.store.weights import WEIGHTS
 
@@ -60,6 +63,8 @@ class Collection:
     nets: dict[str, Artefact] = field(default_factory=dict)
     evolutions: dict[str, Artefact] = field(default_factory=dict)  # trace stem -> run
     replays: dict[str, list[Trajectory]] = field(default_factory=dict)  # trace stem -> replays
+    pool_runs: list[Artefact] = field(default_factory=list)  # runs against several traces
+    partners: list[Artefact] = field(default_factory=list)  # robots played on sets of traces
 
     def evolved_replay(self, trace: str, with_ball: bool = True) -> Trajectory | None:
         """The evolved robot's replay on ``trace`` (with the ball, or with none in reach)."""
@@ -91,6 +96,10 @@ def collect(folder: os.PathLike | str) -> Collection:
 def _add(found: Collection, artefact: Artefact) -> None:
     if artefact.kind == WEIGHTS.kind:
         found.nets[str(artefact.config.get("net"))] = artefact
+    elif artefact.kind == EVOLUTION.kind and int(artefact.summary.get("partners", 1)) > 1:
+        found.pool_runs.append(artefact)  # not an experiment of one trace: see partners
+    elif artefact.kind == PARTNERS.kind:
+        found.partners.append(artefact)
     elif artefact.kind == EVOLUTION.kind:
         found.evolutions[Path(str(artefact.summary.get("trace", artefact.path.stem))).stem] = \
             artefact

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from anc_cli.atomic import atomic_path, write_text
+from anc_cli.report import generalisation
 from anc_cli.report.collect import Collection, collect
 from anc_cli.report.figures import FIGURES, draw_all
 from anc_cli.report.findings import Finding, experiment_rows, findings
@@ -24,6 +25,7 @@ class Report:
     out: Path
     experiments: list[dict[str, Any]]
     findings: list[Finding]
+    generalisation: list[dict[str, Any]]
     figures: dict[str, str]  # key -> PNG name in ``out``
     animations: dict[str, str]  # trace stem -> GIF name in ``out``
 
@@ -31,6 +33,7 @@ class Report:
         return {"folder": str(self.folder), "out": str(self.out),
                 "experiments": self.experiments,
                 "findings": [asdict(f) for f in self.findings],
+                "generalisation": self.generalisation,
                 "figures": self.figures, "animations": self.animations,
                 "files": ["report.md", "index.html", *self.figures.values(),
                           *self.animations.values()]}
@@ -41,7 +44,8 @@ def build_report(folder: os.PathLike | str, out: os.PathLike | str) -> Report:
     found = collect(folder)
     out = Path(out)
     report = Report(Path(folder), out, experiment_rows(found), findings(found),
-                    draw_all(found, out), copy_animations(found, out))
+                    generalisation.rows(found), draw_all(found, out),
+                    copy_animations(found, out))
     write_text(out / "report.md", markdown(report, found))
     write_text(out / "index.html", page(report, found))
     return report
@@ -78,7 +82,7 @@ def markdown(report: Report, found: Collection) -> str:
               "|---|---|---|"]
     lines += [f"| {md(f.claim)} | {md(f.measured)} | {verdict(f.holds)} |"
               for f in report.findings]
-    lines += ["", "## Figures", ""]
+    lines += ["", *generalisation.markdown_table(report.generalisation), "## Figures", ""]
     for key, name in report.figures.items():
         lines += [f"### {FIGURES[key][0]}", "", f"![{FIGURES[key][0]}]({name})", ""]
     for trace, name in report.animations.items():
@@ -118,6 +122,22 @@ figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }} figcaption {{ color: #5
 <h2>Experiments</h2><table><tr>{head}</tr>{body}</table>
 <h2>The paper's findings</h2>
 <table><tr><th>finding</th><th>measured here</th><th>verdict</th></tr>{finding_rows}</table>
+{_generalisation_html(report.generalisation)}
 <h2>Figures</h2>{figures}
 </body></html>
 """
+
+
+def _generalisation_html(table: list[dict[str, Any]]) -> str:
+    """The generalisation table as HTML (nothing without rows)."""
+    if not table:
+        return ""
+    e = html.escape
+    body = "".join(
+        f"<tr><td>{e(r['set'])}</td><td>{e(r['robot'])}</td><td>{r['wins']} of {r['traces']}"
+        f"</td><td>{r['win_rate']:.0%}</td><td>"
+        + (f"{r['fresh_wins']} of {r['fresh_draws'] * r['traces']} ({r['fresh_win_rate']:.0%})"
+           if "fresh_draws" in r else "") + "</td></tr>" for r in table)
+    return ("<h2>Generalisation: partners never met</h2><table><tr><th>set of traces</th>"
+            "<th>robot</th><th>won</th><th>win rate</th><th>won on fresh noise</th></tr>"
+            f"{body}</table>")

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 
 from anc_cli.atomic import atomic_path
 from anc_cli.brain.controller import INTRINSIC, STIMULUS
+from anc_cli.report import generalisation
 from anc_cli.report.collect import (
     EXPERIMENTS,
     Collection,
@@ -220,6 +221,8 @@ FIGURES: dict[str, tuple[str, Callable[[Collection, Path], str | None]]] = {
     "flop5_states": ("5-flop state occupancy with and without the ball", flop5_states),
     "intrinsic_share": ("Intrinsic share of the controller's activity", intrinsic_share),
     "pretraining": ("Pretraining curves and bars", pretraining),
+    "generalisation": ("Win rates on partners never met",
+                       lambda found, out: generalisation.figure(found, out, _save)),
 }
 
 

@@ -77,13 +77,14 @@ def load_problem(trace_paths: tuple[Path, ...], weights_dir: Path,
 
 def layout_of(problem: Problem) -> GeneLayout:
     return GeneLayout.for_robot(problem.trace.world.n_joints, problem.brain.wave.sizes[1],
-                                problem.controller.initiator_gene)
+                                problem.controller.initiator_gene, problem.controller.touch_gene)
 
 
 def initial_of(problem: Problem) -> np.ndarray:
     """The run's initial chromosome (SPEC §6), from its seed's "initial" stream."""
     return initial_chromosome(layout_of(problem), problem.brain.wave.weights[0],
-                              run_stream(problem.seed, "initial"), problem.controller.ball_weight)
+                              run_stream(problem.seed, "initial"), problem.controller.ball_weight,
+                              problem.controller.touch_threshold)
 
 
 def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:

@@ -21,7 +21,7 @@ from anc_cli.sim.baselines import make_baseline
 from anc_cli.sim.episode import play_trace
 from anc_cli.sim.game import WON
 from anc_cli.stages.replay import evolved_robot
-from anc_cli.store.format import ArtefactError
+from anc_cli.store.format import ArtefactError, InputRef, input_ref
 from anc_cli.store.trace import read_trace
 
 
@@ -80,6 +80,11 @@ def play_set(traces: Sequence[Path], artefact: Path | None = None, baseline: str
         if on_trace is not None:
             on_trace(k + 1)
     return _summary(played, artefact, baseline, draws)
+
+
+def set_inputs(traces: Sequence[Path], artefact: Path | None = None) -> list[InputRef]:
+    """The provenance of a set's games: the evolution artefact, if any, then every trace."""
+    return [*([input_ref(artefact)] if artefact else []), *(input_ref(t) for t in traces)]
 
 
 def _evolved_games(artefact: Path, path: Path, weights_dir: Path | None,

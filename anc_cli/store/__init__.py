@@ -3,9 +3,16 @@
 ``format`` is the format itself (root attributes, (kind, schema) registry, atomic writes, the
 checks that turn every damaged file into one :class:`~anc_cli.store.format.ArtefactError`).
 Each kind has its module, which declares its schema: ``weights``, ``trace``, ``evolution``,
-``trajectory``. Importing this package registers every kind, so any reader knows them all.
+``trajectory``, ``partners``. Importing this package registers every kind, so any reader
+knows them all.
 
 May import: the leaves, :mod:`anc_cli.sim`, :mod:`anc_cli.brain` and :mod:`anc_cli.evolve`.
 """
 
-from anc_cli.store import evolution, trace, trajectory, weights  # noqa: F401  (register kinds)
+from anc_cli.store import (  # noqa: F401  (register kinds)
+    evolution,
+    partners,
+    trace,
+    trajectory,
+    weights,
+)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from anc_cli.brain.genome import INITIATOR, GeneLayout
+from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 from anc_cli.config import ControllerConfig, WorldConfig, from_dict
 from anc_cli.evolve.climber import ClimbState
 from anc_cli.evolve.config import EvolveConfig
@@ -190,3 +190,6 @@ def _check_layout(where: Path, layout: GeneLayout, world: WorldConfig,
     if layout.has(INITIATOR) != controller.initiator_gene:
         raise ArtefactError(where, "gene layout and controller config disagree on the "
                                    "initiator gene")
+    if layout.has(TOUCH) != controller.touch_gene:
+        raise ArtefactError(where, "gene layout and controller config disagree on the "
+                                   "touch gene")
