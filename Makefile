@@ -34,15 +34,21 @@ CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
-.PHONY: install test test-long all bench clean traces golden paper
+.PHONY: install test test-long all bench clean traces golden paper partners
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
 
 REPORT := $(ART)/report/index.html
 
+# each experiment's robots (evolved on its one trace, and both baselines) played against its
+# partner sets: the training traces and the held-out ones (README, "Partners")
+SETS := train held-out
+GENERALISATION := $(foreach t,low high,$(foreach s,$(SETS),$(foreach r,evolved straight wave,\
+	$(ART)/partners-$(t)-$(s)-$(r).h5)))
+
 all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
-	$(REPORT)
+	$(GENERALISATION) $(REPORT)
 
 # the pretrained nets, one file each (each net has its own random stream: same as `all`)
 $(NETS): $(ART)/%.h5: $(STAMP)
@@ -63,8 +69,36 @@ $(NOBALL_REPLAYS): $(ART)/replay-%-noball.h5: $(ART)/evolved-%.h5
 	$(ANC) replay $< --no-ball --out $@
 
 # report.md, index.html and the figures from everything above
-$(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS)
+$(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
+		$(GENERALISATION)
 	$(ANC) report $(ART) --out $(ART)/report
+
+define partner_rules
+$(ART)/partners-$(1)-%-evolved.h5: $(ART)/evolved-$(1).h5
+	$(ANC) replay $$< --trace traces/$(1)/$$* --draws 2 --quiet --out $$@
+$(ART)/partners-$(1)-%-straight.h5: $(STAMP)
+	$(ANC) replay --baseline straight --trace traces/$(1)/$$* --quiet --out $$@
+$(ART)/partners-$(1)-%-wave.h5: $(STAMP)
+	$(ANC) replay --baseline wave --trace traces/$(1)/$$* --quiet --out $$@
+endef
+$(foreach t,low high,$(eval $(call partner_rules,$(t))))
+
+# partner-pool robots: each mutant plays every training trace of its experiment (not in
+# `make all`: they do not yet earn their place, README "Partners"; about 7 min per 300 mutants)
+PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
+PARTNER_BUDGET ?= --evaluations 700
+partners: $(PARTNER_RUNS) $(foreach t,low high,$(foreach s,$(SETS),\
+	$(ART)/partners-$(t)-$(s)-evolved-partners.h5))
+
+$(PARTNER_RUNS): $(ART)/evolved-%-partners.h5: $(NETS)
+	$(ANC) evolve --trace traces/$*/train --weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) \
+		--touch-gene --seed $(SEED) --workers $(WORKERS) --resume --out $@.run
+	mv $@.run $@
+
+$(ART)/partners-low-%-evolved-partners.h5: $(ART)/evolved-low-partners.h5
+	$(ANC) replay $< --trace traces/low/$* --draws 2 --quiet --out $@
+$(ART)/partners-high-%-evolved-partners.h5: $(ART)/evolved-high-partners.h5
+	$(ANC) replay $< --trace traces/high/$* --draws 2 --quiet --out $@
 
 # the paper's budgets: hours on two cores (each run resumes if interrupted)
 paper: install

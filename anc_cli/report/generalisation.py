@@ -78,6 +78,8 @@ def figure(found: Collection, out: Path, save) -> str | None:
             ax.bar(x, row["win_rate"], width * 0.9, color=colours[robot],
                    label=robot if i == sets.index(next(r["set"] for r in table
                                                         if r["robot"] == robot)) else None)
+            ax.text(x, row["win_rate"] + 0.01, f"{row['wins']}/{row['traces']}", ha="center",
+                    va="bottom", fontsize=7)
             if "fresh_win_rate" in row:
                 ax.plot([x - width * 0.4, x + width * 0.4], [row["fresh_win_rate"]] * 2,
                         color="black", lw=2)
