@@ -40,7 +40,8 @@ from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 
 ROOT = Path(__file__).parent.parent
 EVALUATIONS = 24
-REPEATS = 3  # timings are the best of this many
+REPEATS = 7  # timings are the best of this many (noise only ever adds time; 3 was not enough
+# on a shared machine: the ratio read 1.5 to 2.2 in one hour)
 
 
 def problem() -> Problem:

@@ -169,6 +169,8 @@ def test_the_foot_is_read_and_pushed_as_its_properties_would():
         world.step(np.full(16, 0.5), HumanAction(move=-1 if tick < 20 else 1))
         foot = world.foot
         assert foot.velocity_x() == foot.foot.velocity.x
+        assert foot.base_x() == foot.base.position.x
+        assert world.ball_height() == world.ball_position()[1]
         foot.push(-3.25 - tick)
         assert tuple(foot.foot.force) == (-3.25 - tick, 0.0)
     assert world.foot.velocity_x() != 0.0

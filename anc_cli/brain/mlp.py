@@ -75,8 +75,12 @@ def init_mlp(sizes: Sequence[int], rng: np.random.Generator) -> MLP:
 
 
 def forward(net: MLP, x: np.ndarray) -> np.ndarray:
-    """The net's output for input ``x``, shape (inputs,) or (samples, inputs)."""
-    return activations(net, x)[-1]
+    """The net's output for input ``x``, shape (inputs,) or (samples, inputs): the last of
+    :func:`activations`, by the same operations, keeping no layer."""
+    out = np.asarray(x, dtype=float)
+    for w, b in zip(net.weights, net.biases, strict=True):
+        out = expit(out @ w + b)
+    return out
 
 
 def activations(net: MLP, x: np.ndarray) -> list[np.ndarray]:

@@ -30,6 +30,7 @@ neurons numpy's per-call cost is most of the work. It does the operations of :fu
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -77,6 +78,11 @@ class NFlopConfig:
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
+    @functools.cached_property
+    def kick_scale(self) -> float:
+        """:func:`noise_scale`, worked out once (it is asked for every tick)."""
+        return self.noise_std * np.sqrt(1.0 / (self.tau * self.substeps))
+
 
 def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
             rng: np.random.Generator) -> np.ndarray:
@@ -95,7 +101,7 @@ def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
 
 def noise_scale(cfg: NFlopConfig) -> float:
     """The standard deviation of one substep's noise kick: ``noise_std * sqrt(dt / tau)``."""
-    return cfg.noise_std * np.sqrt(1.0 / (cfg.tau * cfg.substeps))
+    return cfg.kick_scale
 
 
 def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list[float],
@@ -107,21 +113,37 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
     it for fewer than 8 numbers (Python's own ``sum`` of floats is compensated from 3.12 on,
     and would give other bits) and the sigmoid written out as
     :func:`expit_scalar` computes it (``-gain * x`` is ``-(gain * x)`` to the bit)."""
-    rate = 1.0 / (cfg.tau * cfg.substeps)
-    excitation = [k + d for d in drive]
-    minus_gain, exp, n = -cfg.gain, math.exp, len(outputs)
+    rate, minus_gain = 1.0 / (cfg.tau * cfg.substeps), -cfg.gain
+    neurons = list(enumerate([k + d for d in drive]))  # (i, K + drive_i)
+    try:
+        return _substeps(list(outputs), neurons, kicks, rate, minus_gain)
+    except OverflowError:  # a net input so negative that exp overflows: expit gives 0 there
+        return _substeps(list(outputs), neurons, kicks, rate, minus_gain, _sigmoid_of_minus)
+
+
+def _substeps(values: list[float], neurons: list[tuple[int, float]], kicks: list[float],
+              rate: float, minus_gain: float, sigmoid=None) -> list[float]:
+    """The Euler substeps of :func:`advance_scalar`, in place on ``values``. Each neuron's
+    update reads only its own output and the substep's total (taken before the updates), so
+    updating in place is updating all at once. ``sigmoid(minus_gain * net)``, when given,
+    replaces the inlined ``1 / (1 + exp(minus_gain * net))`` (a call per neuron and substep
+    would be a third of the tick)."""
+    exp, n = math.exp, len(values)
     for start in range(0, len(kicks), n):
-        kick = kicks[start:start + n]
-        total = outputs[0]  # left to right, inlined: a call per substep is a tenth of it
-        for value in outputs[1:]:
+        total = values[0]  # left to right, as numpy sums fewer than 8 numbers
+        for value in values[1:]:
             total += value
-        try:  # inlined: a call per neuron and substep would be a third of the tick
-            outputs = [y + rate * (1.0 / (1.0 + exp(minus_gain * ((e + z + y) - total))) - y)
-                       for e, z, y in zip(excitation, kick, outputs)]  # noqa: B905 (n each)
-        except OverflowError:  # a net input so negative that exp overflows: expit gives 0
-            outputs = [y + rate * (expit_scalar(-minus_gain * ((e + z + y) - total)) - y)
-                       for e, z, y in zip(excitation, kick, outputs, strict=True)]
-    return outputs
+        for i, excitation in neurons:
+            y = values[i]
+            x = minus_gain * ((excitation + kicks[start + i] + y) - total)
+            target = 1.0 / (1.0 + exp(x)) if sigmoid is None else sigmoid(x)
+            values[i] = y + rate * (target - y)
+    return values
+
+
+def _sigmoid_of_minus(x: float) -> float:
+    """``expit(-x)``, as scipy gives it: 0 where ``exp(x)`` overflows."""
+    return expit_scalar(-x)
 
 
 class NoiseStream:

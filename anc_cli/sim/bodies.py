@@ -22,10 +22,12 @@ EVERYTHING = 0xFFFFFFFF
 ROBOT_GROUP, WALL_GROUP = 1, 2
 
 
-# Chipmunk's own calls, which pymunk's Body.velocity and Body.force make: the foot is read and
-# pushed in every physics step, and the Vec2d, the tuple check and the property lookups around
-# them were a twentieth of a tick (tests/test_world.py checks them against the properties)
+# Chipmunk's own calls, which pymunk's Body.velocity, .position and .force make: the foot is
+# read and pushed in every physics step, and the Vec2d, the tuple check and the property
+# lookups around them were a twentieth of a tick (tests/test_world.py checks them against the
+# properties)
 _GET_VELOCITY, _SET_FORCE = _chipmunk.cpBodyGetVelocity, _chipmunk.cpBodySetForce
+_GET_POSITION = _chipmunk.cpBodyGetPosition
 
 
 @dataclass
@@ -152,12 +154,16 @@ class Foot:
         return self.foot.position.x - (self.base.position.x - cfg.groove_length / 2.0)
 
     def __post_init__(self) -> None:
-        self._handle = self.foot._body  # the foot's cpBody, for the calls above
+        self._handle, self._base = self.foot._body, self.base._body  # their cpBodies
 
     def push(self, force_x: float) -> None:
         """Apply a horizontal force (N) to the foot for the next physics step (pymunk clears a
         body's force after every step): ``foot.force = (force_x, 0)``."""
         _SET_FORCE(self._handle, (force_x, 0.0))
+
+    def base_x(self) -> float:
+        """The base's x, m: ``base.position.x``."""
+        return _GET_POSITION(self._base).x
 
     def velocity_x(self) -> float:
         """The foot's horizontal velocity, m/s: ``foot.velocity.x``."""
@@ -178,9 +184,10 @@ class PoseReader:
         layout = pymunk.batch.get_body_layout(self.FIELDS)
         x = layout[pymunk.batch.BodyFields.POSITION][0]
         angle = layout[pymunk.batch.BodyFields.ANGLE][0]
-        self._rows = np.array([order.index(body.id) for body in bodies])[:, None]
-        self._columns = np.array([x, x + 1, angle])[None, :]
+        rows = np.array([order.index(body.id) for body in bodies])[:, None]
         self._stride = layout.float_stride
+        # where each chosen body's x, y and angle lie in the flat buffer, shape (bodies, 3)
+        self._at = rows * self._stride + np.array([x, x + 1, angle])[None, :]
 
     def poses(self) -> np.ndarray:
         """Shape (len(bodies), 3): x, y, angle of each chosen body, in the order given."""
@@ -189,7 +196,7 @@ class PoseReader:
         records = np.frombuffer(self._buffer.float_buf(), dtype=float)
         if records.size != self._count * self._stride:
             raise RuntimeError("bodies were added to or removed from the space")
-        return records.reshape(self._count, self._stride)[self._rows, self._columns]
+        return records[self._at]
 
 
 def add_wall(space: pymunk.Space, cfg: WorldConfig) -> tuple[Chain, Foot]:

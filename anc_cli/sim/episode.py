@@ -60,7 +60,7 @@ class Episode:
             world.release()
         outputs = self.controller.act(world)
         world.step(outputs, action)
-        height = world.ball_position()[1]
+        height = world.ball_height()
         if world.released:
             self.max_height = max(self.max_height, height)
             self._released_outputs.append(np.array(outputs, dtype=float))

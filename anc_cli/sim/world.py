@@ -91,14 +91,15 @@ class World:
         self._set_robot(outputs)
         self.bulge.advance(action.bend, self.cfg)
         self._set_wall()
-        base, foot = self.foot.base, self.foot
-        base_vx = base_velocity(action.move, base.position.x, self.cfg)
+        foot = self.foot
+        base_vx = base_velocity(action.move, foot.base_x(), self.cfg)
         if base_vx != self._base_vx:
-            base.velocity = (base_vx, 0.0)
+            foot.base.velocity = (base_vx, 0.0)
             self._base_vx = base_vx
         cfg, step, dt = self.cfg, self.space.step, self._dt
+        push, velocity_x = foot.push, foot.velocity_x
         for _ in range(cfg.substeps):
-            foot.push(foot_force(foot.velocity_x(), base_vx, cfg))
+            push(foot_force(velocity_x(), base_vx, cfg))
             step(dt)
         self.tick += 1
         if self.released and self.outcome is None:
@@ -153,6 +154,10 @@ class World:
     def ball_position(self) -> np.ndarray:
         """Ball centre, m, shape (2,)."""
         return self._all_poses()[-1, :2].copy()
+
+    def ball_height(self) -> float:
+        """Ball centre height, m."""
+        return float(self._all_poses()[-1, 1])
 
     def ball_velocity(self) -> np.ndarray:
         """Ball velocity, m/s, shape (2,)."""
