@@ -73,12 +73,15 @@ $(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_RE
 		$(GENERALISATION)
 	$(ANC) report $(ART) --out $(ART)/report
 
+# (a set's traces are prerequisites: a trace added to a folder remakes its replays)
+.SECONDEXPANSION:
+SET_TRACES = $$$$(wildcard traces/$(1)/$$$$*/*.h5)
 define partner_rules
-$(ART)/partners-$(1)-%-evolved.h5: $(ART)/evolved-$(1).h5
+$(ART)/partners-$(1)-%-evolved.h5: $(ART)/evolved-$(1).h5 $(SET_TRACES)
 	$(ANC) replay $$< --trace traces/$(1)/$$* --draws 2 --quiet --out $$@
-$(ART)/partners-$(1)-%-straight.h5: $(STAMP)
+$(ART)/partners-$(1)-%-straight.h5: $(STAMP) $(SET_TRACES)
 	$(ANC) replay --baseline straight --trace traces/$(1)/$$* --quiet --out $$@
-$(ART)/partners-$(1)-%-wave.h5: $(STAMP)
+$(ART)/partners-$(1)-%-wave.h5: $(STAMP) $(SET_TRACES)
 	$(ANC) replay --baseline wave --trace traces/$(1)/$$* --quiet --out $$@
 endef
 $(foreach t,low high,$(eval $(call partner_rules,$(t))))
@@ -142,7 +145,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 test: install
-	$(BIN)/ruff check anc_cli tests bench
+	$(BIN)/ruff check anc_cli tests bench scripts
 	$(BIN)/python -m pytest -q
 
 test-long: install

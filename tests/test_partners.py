@@ -246,3 +246,19 @@ def test_a_wide_high_bot_waits_before_its_first_bulge_and_holds_the_key_in_burst
     assert let_go[0] + 1 == pytest.approx(habits.bulge_hold_s / cfg.control_dt, abs=1)
     narrow, _ = record_bot("high", cfg, 203, 20)
     assert (narrow.bend[narrow.release_tick + 1:] == 1).all()  # the first release: held on
+
+
+@pytest.mark.parametrize("experiment", ["low", "high"])
+def test_the_shipped_partner_sets(experiment):
+    """8 training bots; 16 held-out bots and 4 games played through the recorder; one world;
+    no trace in both sets; every release in a person's range."""
+    folder = ROOT / "traces" / experiment
+    train = [read_trace(p) for p in sorted((folder / "train").glob("*.h5"))]
+    held = {p.name: read_trace(p) for p in sorted((folder / "held-out").glob("*.h5"))}
+    assert len(train) == 8 and len(held) == 20
+    assert {t.producer for t in train} == {f"bot:{experiment}:wide"}
+    assert sum(t.producer == "human" for t in held.values()) == 4
+    assert {t.world for t in [*train, *held.values()]} == {WorldConfig()}
+    keys = {(t.move.tobytes(), t.bend.tobytes()) for t in train}
+    assert not keys & {(t.move.tobytes(), t.bend.tobytes()) for t in held.values()}
+    assert all(100 <= t.release_tick <= 400 for t in [*train, *held.values()])

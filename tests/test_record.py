@@ -234,3 +234,40 @@ def test_ctrl_c_marks_the_keyboard_and_the_next_poll_raises():
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_the_status_line_says_where_the_squeeze_and_the_bulge_are():
+    """The squeeze against the range a straight robot holds the ball in (1.2-6 cm), and the
+    bulge's joint on the wall."""
+    from anc_cli.cli.screen import live_status
+    from anc_cli.sim.baselines import Straight
+    from anc_cli.sim.game import SQUEEZE_RANGE, squeeze_word
+    from anc_cli.sim.wall import HumanAction
+    from anc_cli.sim.world import World, default_ball_start
+    from anc_cli.stages.record import LiveGame
+
+    assert [squeeze_word(c) for c in (0.005, 0.03, 0.1)] == ["shallow", "in range", "deep"]
+    assert squeeze_word(SQUEEZE_RANGE[0]) == squeeze_word(SQUEEZE_RANGE[1]) == "in range"
+    cfg = WorldConfig()
+    world = World(cfg, default_ball_start(cfg))
+    game = LiveGame(world, Straight(cfg), 600)
+    assert "shallow" in live_status(game, set(), False)
+    words = []
+    for _ in range(90):  # move in until the foot is pushed back, bending the wall
+        game.step(HumanAction(move=-1, bend=1), False)
+        words.append(squeeze_word(world.foot.compression(cfg)))
+    status = live_status(game, {"left", "up"}, False)
+    assert "in range" in words and "bulge at joint" in status and "cm" in status
+
+
+def test_the_hold_times_are_options_with_bounds(runner, tmp_path):
+    """--tap-hold and --repeat-hold reach the recorder (checked before the terminal is)."""
+    from anc_cli.view.keys import HeldKeys
+
+    short = HeldKeys(first_gap=0.2, repeat_gap=0.05)
+    short.press("left", 0.0)
+    assert short.held(0.19) == {"left"} and short.held(0.21) == set()
+    for option, value in (("--tap-hold", "5"), ("--repeat-hold", "0")):
+        result = runner.invoke(app, ["record", option, value, "--out", str(tmp_path / "t.h5")])
+        assert result.exit_code == 2 and option in result.output
+    assert not (tmp_path / "t.h5").exists()

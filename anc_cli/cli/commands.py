@@ -43,6 +43,7 @@ from anc_cli.store.trace import write_trace
 from anc_cli.store.trajectory import write_trajectory
 from anc_cli.store.weights import summary_of, write_weights
 from anc_cli.view.gif import write_gif
+from anc_cli.view.keys import HeldKeys
 from anc_cli.view.scene import trajectory_scenes, view_box
 
 MAX_SECONDS = 3600.0  # a trace of an hour is 216,000 ticks; an evolution replays all of them
@@ -101,6 +102,14 @@ def record(
         "--baseline", help="Play beside a reference robot: straight (default) or wave.")] = None,
     seconds: Annotated[float, typer.Option("--seconds", min=1.0, max=MAX_SECONDS,
                                            help="Trace length, s.")] = 40.0,
+    tap_hold: Annotated[float, typer.Option(
+        "--tap-hold", min=0.05, max=2.0, help="How long one press of a key holds it, s "
+        "(longer than your terminal's autorepeat delay; shorter gives finer wall moves).")]
+    = HeldKeys.first_gap,
+    repeat_hold: Annotated[float, typer.Option(
+        "--repeat-hold", min=0.02, max=1.0, help="How long a key stays held after its last "
+        "autorepeat, s.")]
+    = HeldKeys.repeat_gap,
     seed: SeedOption = 0,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
@@ -132,7 +141,7 @@ def record(
     if not sys.stdin.isatty():
         raise CliError("interactive recording needs a terminal on stdin (or use --bot low|high)")
     robot, cfg, name = player_robot(controller, baseline or "straight")
-    game, ended_by = record_live(robot, cfg, seconds)
+    game, ended_by = record_live(robot, cfg, seconds, HeldKeys(tap_hold, repeat_hold))
     if not game.actions:
         raise CliError("nothing was played: no trace written")
     trace = game.trace()

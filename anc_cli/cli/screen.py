@@ -17,9 +17,11 @@ from rich.text import Text
 
 from anc_cli.config import WorldConfig
 from anc_cli.sim.episode import Controller
+from anc_cli.sim.game import SQUEEZE_RANGE, squeeze_word
 from anc_cli.sim.world import World, default_ball_start
 from anc_cli.stages.record import LiveGame, play_live
 from anc_cli.view.canvas import Cell, draw_scene
+from anc_cli.view.keys import HeldKeys
 from anc_cli.view.scene import Box, Scene, scene_at, view_box, world_scene
 from anc_cli.view.terminal import keys_from_terminal
 
@@ -126,16 +128,24 @@ def live_status(game: LiveGame, held: set[str], paused: bool) -> str:
         state = f"[bold]{game.end.outcome.upper()}[/bold] at {decided:.1f} s (play on or q)"
     keys = " ".join(ARROW_NAMES[k] for k in sorted(held)) or "-"
     wall = world.wall_state()
-    bulge = (f"bulge {wall['bulge_center'] * world.cfg.segment_length:4.2f} m "
-             f"{wall['bulge_size']:4.0%}" if wall["bulge_size"] > 0.01 else "bulge -        ")
+    bulge = (f"bulge at joint {wall['bulge_center'] + 1:4.1f} of {world.cfg.wall_joints} "
+             f"({wall['bulge_center'] * world.cfg.segment_length:4.2f} m) "
+             f"{wall['bulge_size']:4.0%}" if wall["bulge_size"] > 0.01 else
+             "bulge -                          ")
+    word = squeeze_word(wall["compression"])
+    colour = {"in range": "green", "shallow": "yellow", "deep": "red"}[word]
+    low, high = (100 * v for v in SQUEEZE_RANGE)
+    squeeze = (f"squeeze {100 * wall['compression']:4.1f} cm [{colour}]{word}[/{colour}] "
+               f"({low:.1f}-{high:.0f} cm)")
     return (f"t {world.time:5.1f} / {total:.0f} s   ball {world.ball_position()[1]:4.2f} m   "
-            f"{state}\n{bulge}   squeeze {100 * wall['compression']:3.0f} cm   keys {keys}"
-            f"\n{KEYS_HELP}")
+            f"{state}\n{bulge}   {squeeze}   keys {keys}\n{KEYS_HELP}")
 
 
-def record_live(robot: Controller, cfg: WorldConfig, seconds: float) -> tuple[LiveGame, str]:
-    """Play a game in this terminal beside ``robot`` for up to ``seconds``; the game and why
-    it ended (time or quit). The terminal's settings are restored whatever happens."""
+def record_live(robot: Controller, cfg: WorldConfig, seconds: float,
+                held: HeldKeys | None = None) -> tuple[LiveGame, str]:
+    """Play a game in this terminal beside ``robot`` for up to ``seconds`` (keys held as
+    ``held`` times them); the game and why it ended (time or quit). The terminal's settings
+    are restored whatever happens."""
     world = World(cfg, default_ball_start(cfg))
     game = LiveGame(world, robot, round(seconds / cfg.control_dt))
     with keys_from_terminal(sys.stdin.fileno()) as keyboard, live_view(view_box(cfg)) as view:
@@ -143,5 +153,5 @@ def record_live(robot: Controller, cfg: WorldConfig, seconds: float) -> tuple[Li
         def show(game: LiveGame, held: set[str], paused: bool) -> None:
             view.show(world_scene(game.world), live_status(game, held, paused))
 
-        ended_by = play_live(game, keyboard, show)
+        ended_by = play_live(game, keyboard, show, held=held)
     return game, ended_by

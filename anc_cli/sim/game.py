@@ -19,6 +19,17 @@ WON, LOST = "won", "lost"
 FLOOR_CONTACT = 0.002  # m: a ball whose lowest point is this close to the floor touches it
 
 
+SQUEEZE_RANGE = (0.012, 0.06)  # m of foot push-back: beside a straight robot the ball was held
+# at every squeeze the wide-habit bots made (48 partners, 1.2-6 cm; a 23 cm one dropped it)
+
+
+def squeeze_word(compression: float) -> str:
+    """How a squeeze of ``compression`` m sits in :data:`SQUEEZE_RANGE`: shallow, in range,
+    or deep."""
+    low, high = SQUEEZE_RANGE
+    return "shallow" if compression < low else ("deep" if compression > high else "in range")
+
+
 def outcome(ball_y: float, robot_top: float, cfg: WorldConfig) -> str | None:
     """``won``, ``lost`` or None (play on) for a released ball centred at height ``ball_y`` (m)
     beside a robot whose top is at ``robot_top`` (m)."""
