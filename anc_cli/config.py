@@ -98,6 +98,9 @@ class ControllerConfig:
     touch_gain: float = 3.0  # drive per unit of summed readings
     touch_threshold: float = 3.65  # the starting threshold: a pinned ball reads 3.49-3.57 in
     # sum against a released, squeezed one's 3.73-3.85 (traces/low/train, beside straight)
+    latch_weight: float = 0.0  # an extension: the 5-flop's latched state being the wave feeds
+    # its neuron 3 with this weight, so a wave once started keeps on while the ball is there
+    # (0: SPEC's wiring, no such input)
 
     def __post_init__(self) -> None:
         if self.timing_period < 2 or self.flop_period < 2:

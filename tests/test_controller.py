@@ -181,3 +181,30 @@ def _behaviours(trace, controller) -> list[int]:
     play_trace(trace, controller, lambda world, outputs, action: seen.append(
         controller.last.behaviour))
     return seen
+
+
+def test_the_latch_keeps_a_started_wave_going(brain):
+    """A robot that waits for the release (touch gene) and then runs its bump up (every W3 row
+    says right), on a held-out partner: without the latch its 5-flop falls back to the default
+    mode in the middle of the lift and the straightened body drops the ball; with the latch
+    (the latched wave state into neuron 3) it keeps waving, more of the cycles, and wins."""
+    from anc_cli.sim.episode import play_trace
+    from anc_cli.store.trace import read_trace
+
+    trace = read_trace(GOLDEN.parent.parent / "traces" / "low" / "held-out" / "bot-151.h5")
+    layout = GeneLayout.for_robot(touch_gene=True)
+    blocks = layout.unravel(initial_chromosome(layout, brain.wave.weights[0],
+                                               np.random.default_rng(0), touch_threshold=3.65))
+    blocks["w3"] = np.tile([0.0, 0.0, 3.0], (16, 1))
+    genes = layout.ravel(blocks)
+    games = {}
+    for latch in (0.0, 1.0):
+        cfg = ControllerConfig(touch_gene=True, latch_weight=latch)
+        controller = NeuralController(brain, genes, CFG, cfg, np.random.default_rng(3))
+        assert controller.flop5.input_weights.shape == ((4, 5) if latch else (3, 5))
+        states = np.array(_behaviours(trace, controller))[29::30]
+        again = NeuralController(brain, genes, CFG, cfg, np.random.default_rng(3))
+        games[latch] = (play_trace(trace, again).outcome,
+                        np.mean(states[trace.release_tick // 30 + 1:] == WAVE))
+    assert games[0.0][0] != "won" and games[1.0][0] == "won"
+    assert games[1.0][1] > games[0.0][1]

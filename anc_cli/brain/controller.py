@@ -8,6 +8,8 @@ Per control tick, :meth:`NeuralController.act`:
    (``ball_weight``, or the chromosome's initiator gene if it has one); its latched state
    picks the behaviour: state 1 the default mode (every u = 0.5, straight and safe), state 3
    the wave, states 2, 4, 5 hold the current posture;
+   two extensions add inputs to neuron 3: the summed touch above an evolved threshold
+   (``touch_gene``) and whether the latched state is the wave (``latch_weight``);
 3. ticks the 3-flop with drive ``position_gain * (q @ W3)``; its latched state is the command
    left / stop / right;
 4. at the end of each 3-flop cycle (every ``timing_period`` ticks), in state 3, steps the timing
@@ -91,6 +93,9 @@ class NeuralController:
         weights = _flop5_weights(cfg.default_weight, ball_weight)
         if cfg.touch_gene:  # a third input, the summed touch, and a bias from the constant 1
             weights = _touch_weights(weights, cfg.touch_gain, float(blocks[TOUCH].item()))
+        if cfg.latch_weight:  # a last input: whether the latched state is the wave
+            weights = np.vstack([weights, np.zeros((1, 5))])
+            weights[-1, WAVE] = cfg.latch_weight
         self.flop5 = NFlop(_flop(5, cfg.flop_period), weights)
         self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
         # both n-flops draw from the one stream, the 5-flop's kicks first each tick; fetched
@@ -108,6 +113,8 @@ class NeuralController:
         q = forward(self.brain.position, sensors)
         five, three = self.flop5, self.flop3
         inputs = [1.0, p, float(sensors.sum())] if self.cfg.touch_gene else [1.0, p]
+        if self.cfg.latch_weight:
+            inputs.append(1.0 if five.state == WAVE else 0.0)
         five.advance(np.array(inputs), self.noise)
         three.advance(q, self.noise)
         if five.state == WAVE and three.cycle_end and three.state >= 0:

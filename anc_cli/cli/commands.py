@@ -222,6 +222,10 @@ def evolve(
         "the wave's initiator (a ball pressed into the body reads more than a pinned one): the "
         "wave can wait for the release. An extension: one more gene.")]
     = False,
+    latch_weight: Annotated[float, typer.Option(
+        "--latch-weight", help="The 5-flop's own wave state into its wave neuron, with this "
+        "weight: a wave once started keeps on while the ball is there (0: SPEC's wiring).")]
+    = 0.0,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -250,7 +254,8 @@ def evolve(
                                                   effort_cost=effort_cost,
                                                   pool_score=pool_score),
                             controller=ControllerConfig(initiator_gene=initiator_gene,
-                                                        touch_gene=touch_gene),
+                                                        touch_gene=touch_gene,
+                                                        latch_weight=latch_weight),
                             stop=stop, resume=resume, checkpoint_every_s=checkpoint_seconds)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)
