@@ -47,8 +47,11 @@ SETS := train held-out
 GENERALISATION := $(foreach t,low high,$(foreach s,$(SETS),$(foreach r,evolved straight wave,\
 	$(ART)/partners-$(t)-$(s)-$(r).h5)))
 
+PARTNER_REPLAYS_low := $(foreach s,$(SETS),$(ART)/partners-low-$(s)-evolved-partners.h5)
+PARTNER_REPLAYS_high := $(foreach s,$(SETS),$(ART)/partners-high-$(s)-evolved-partners.h5)
+
 all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
-	$(GENERALISATION) $(REPORT)
+	$(GENERALISATION) $(ART)/evolved-low-partners.h5 $(PARTNER_REPLAYS_low) $(REPORT)
 
 # the pretrained nets, one file each (each net has its own random stream: same as `all`)
 $(NETS): $(ART)/%.h5: $(STAMP)
@@ -70,7 +73,7 @@ $(NOBALL_REPLAYS): $(ART)/replay-%-noball.h5: $(ART)/evolved-%.h5
 
 # report.md, index.html and the figures from everything above
 $(REPORT): $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
-		$(GENERALISATION)
+		$(GENERALISATION) $(PARTNER_REPLAYS_low)
 	$(ANC) report $(ART) --out $(ART)/report
 
 # (a set's traces are prerequisites: a trace added to a folder remakes its replays)
@@ -86,22 +89,24 @@ $(ART)/partners-$(1)-%-wave.h5: $(STAMP) $(SET_TRACES)
 endef
 $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 
-# partner-pool robots: each mutant plays every training trace of its experiment (not in
-# `make all`: they do not yet earn their place, README "Partners"; about 7 min per 300 mutants)
+# partner-pool robots: each mutant plays every training trace of its experiment, with the
+# touch gene and the latch (README, "Partners"). `make all` makes the low one (about 8.5 min
+# for 400 mutants on two cores); `make partners` the high one too
+PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0
+PARTNER_BUDGET ?= --evaluations 400
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
-PARTNER_BUDGET ?= --evaluations 700
-partners: $(PARTNER_RUNS) $(foreach t,low high,$(foreach s,$(SETS),\
-	$(ART)/partners-$(t)-$(s)-evolved-partners.h5))
+partners: $(PARTNER_RUNS) $(PARTNER_REPLAYS_low) $(PARTNER_REPLAYS_high)
 
-$(PARTNER_RUNS): $(ART)/evolved-%-partners.h5: $(NETS)
+$(PARTNER_RUNS): $(ART)/evolved-%-partners.h5: $(NETS) $$(wildcard traces/$$*/train/*.h5)
 	$(ANC) evolve --trace traces/$*/train --weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) \
-		--touch-gene --seed $(SEED) --workers $(WORKERS) --resume --out $@.run
+		$(PARTNER_CONTROLLER) --seed $(SEED) --workers $(WORKERS) --resume --out $@.run
 	mv $@.run $@
 
-$(ART)/partners-low-%-evolved-partners.h5: $(ART)/evolved-low-partners.h5
-	$(ANC) replay $< --trace traces/low/$* --draws 2 --quiet --out $@
-$(ART)/partners-high-%-evolved-partners.h5: $(ART)/evolved-high-partners.h5
-	$(ANC) replay $< --trace traces/high/$* --draws 2 --quiet --out $@
+define partner_robot_rules
+$(ART)/partners-$(1)-%-evolved-partners.h5: $(ART)/evolved-$(1)-partners.h5 $(SET_TRACES)
+	$(ANC) replay $$< --trace traces/$(1)/$$* --draws 2 --quiet --out $$@
+endef
+$(foreach t,low high,$(eval $(call partner_robot_rules,$(t))))
 
 # the paper's budgets: hours on two cores (each run resumes if interrupted)
 paper: install
