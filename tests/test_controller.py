@@ -208,3 +208,31 @@ def test_the_latch_keeps_a_started_wave_going(brain):
                         np.mean(states[trace.release_tick // 30 + 1:] == WAVE))
     assert games[0.0][0] != "won" and games[1.0][0] == "won"
     assert games[1.0][1] > games[0.0][1]
+
+
+def test_experiment_1_in_short_the_initiator_weight_decides_the_waving_on_the_busy_trace():
+    """In ``make test``, not only test-long (issue 20, item 2): on ``traces/high.h5`` one
+    chromosome with its initiator weight at 0 bends not at all and still wins (the human lifts
+    the ball), on two noise draws; at 0.2 it bends on both, so the first waves "markedly less"
+    (at most 2/3 of it, the report's rule) while the ball still rises."""
+    from anc_cli.evolve.fitness import play_scored
+    from anc_cli.report.findings import MARKEDLY_LESS
+    from anc_cli.sim.game import WON
+    from anc_cli.store.trace import read_trace
+
+    trace = read_trace(GOLDEN.parent.parent / "traces" / "high.h5")
+    brain, _ = load_brain(GOLDEN, trace.world)
+    make_all = ControllerConfig(initiator_gene=True)  # make all's --initiator-gene
+    genes = initial_chromosome(GeneLayout.for_robot(initiator_gene=True),
+                               brain.wave.weights[0], np.random.default_rng(2), ball_weight=0.2)
+    games = {}
+    for weight in (0.0, 0.2):
+        genes[-1] = weight
+        games[weight] = [play_scored(trace, NeuralController(
+            brain, genes.copy(), trace.world, make_all, np.random.default_rng(100 + draw)), 0)
+            for draw in range(2)]
+    assert all(g.outcome == WON and g.wave_activity == 0.0 and g.rise > 0.7
+               for g in games[0.0])
+    bending = [g.wave_activity for g in games[0.2]]
+    assert min(bending) > 0.05
+    assert np.mean([g.wave_activity for g in games[0.0]]) <= MARKEDLY_LESS * np.mean(bending)
