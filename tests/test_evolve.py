@@ -442,6 +442,43 @@ def test_a_run_killed_with_sigkill_leaves_no_worker_behind(short_trace, tmp_path
     assert not any(_alive(pid) for pid in workers)
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="process table: Linux /proc")
+def test_ctrl_c_on_two_workers_exits_130_leaves_nothing_and_resumes_to_the_same_run(
+        runner, short_trace, tmp_path):
+    """Issue 20, item 3: SIGINT to ``anc evolve --workers 2`` mid-run exits 130 with its
+    checkpoint written and no worker left; ``--resume`` on two workers then ends where one
+    uninterrupted serial run ends, every dataset and count alike, with an acceptance after
+    the interruption."""
+    budget = ["--evaluations", "24", "--seed", "4", "--children", "2"]
+    whole = tmp_path / "whole.h5"
+    assert runner.invoke(app, evolve_args(short_trace, whole, *budget,
+                                          "--workers", "1")).exit_code == 0
+    stopped = tmp_path / "stopped.h5"
+    command = [sys.executable, "-m", "anc_cli", *evolve_args(
+        short_trace, stopped, *budget, "--workers", "2", "--checkpoint-seconds", "0")]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, workers = time.monotonic() + 120, set()
+    while time.monotonic() < deadline:
+        workers |= {pid for pid in _children(process.pid) if _alive(pid)}
+        if stopped.exists() and read_artefact(stopped).meta["evaluations"] >= 6:
+            break
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    assert process.wait(timeout=60) == 130
+    assert len(workers) == 2 and not any(_alive(pid) for pid in workers)
+    partial = read_artefact(stopped).meta
+    assert not partial["done"] and 6 <= partial["evaluations"] < 24
+    resumed = runner.invoke(app, evolve_args(short_trace, stopped, *budget, "--workers", "2",
+                                             "--resume"))
+    assert resumed.exit_code == 0, resumed.output
+    assert same_run(whole, stopped)
+    first, second = read_artefact(whole).meta, read_artefact(stopped).meta
+    for key in ("evaluations", "accepted", "best_index", "best_score", "best_samples"):
+        assert first[key] == second[key]
+    history = read_evolution(stopped).state.history_evaluation
+    assert history[-1] > partial["evaluations"] or len(history) > 1 + partial["accepted"]
+
+
 # ------------------------------------------------------------------ bad input
 def one_error_line(result) -> str:
     assert result.exit_code == 2, result.output
