@@ -9,7 +9,8 @@
 - ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1,
   two mutants a generation (two independent games); the same for ``--children 1`` with both
   comparisons (``stored``, the default: the second worker evaluates the next generation
-  speculatively; ``mean``: it replays the parent beside the mutant);
+  speculatively; ``mean``: it replays the parent beside the mutant), and for ``--children 1``
+  against two partners (the shipped low trace and a training bot: two games a mutant);
 - ``tick cost per joint (8/16/32 joints)``: a full tick (world and controller) of robots of 8,
   16 and 32 joints, divided by the joints;
 - the breakdown of one tick: physics, world writes (everything in ``World.step`` but the
@@ -44,9 +45,10 @@ REPEATS = 7  # timings are the best of this many (noise only ever adds time; 3 w
 # on a shared machine: the ratio read 1.5 to 2.2 in one hour)
 
 
-def problem() -> Problem:
-    return load_problem((ROOT / "traces" / "low.h5",), ROOT / "tests" / "golden",
-                        ControllerConfig(), seed=0)[0]
+def problem(*traces: str) -> Problem:
+    """The shipped low trace's problem (or that of ``traces``, paths from the repository)."""
+    paths = tuple(ROOT / t for t in traces) or (ROOT / "traces" / "low.h5",)
+    return load_problem(paths, ROOT / "tests" / "golden", ControllerConfig(), seed=0)[0]
 
 
 def best_of(measure: Callable[[], float], repeats: int = REPEATS) -> float:
@@ -205,6 +207,10 @@ def main() -> None:
         one, two = (mutants_per_second(p, w, EvolveConfig(compare=compare)) for w in (1, 2))
         print(f"workers 2/1 ratio (children 1, {compare}): {two / one:.2f}   "
               f"({one:.2f} and {two:.2f} mutants/s)")
+    pair = problem("traces/low.h5", "traces/low/train/bot-103.h5")  # two partners
+    one, two = (mutants_per_second(pair, w, EvolveConfig()) for w in (1, 2))
+    print(f"workers 2/1 ratio (children 1, 2 traces): {two / one:.2f}   "
+          f"({one:.2f} and {two:.2f} mutants/s)")
     costs = {n: tick_cost(n) for n in (8, 16, 32)}
     print("tick cost per joint (8/16/32 joints): "
           + " ".join(f"{costs[n] / n:.2f}" for n in (8, 16, 32)) + " us")
