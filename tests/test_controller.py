@@ -164,11 +164,15 @@ def test_the_touch_gene_holds_the_wave_until_the_ball_is_pressed_into_the_body(b
     assert shares["spec"][0] > 0.6
 
 
-def test_the_touch_drive_is_gain_times_the_sum_above_the_threshold():
-    from anc_cli.brain.controller import _flop5_weights, _touch_weights
-
-    weights = _touch_weights(_flop5_weights(0.03, 0.2), gain=3.0, threshold=3.65)
-    drive = np.array([1.0, 0.9, 3.8]) @ weights
+def test_the_touch_drive_is_gain_times_the_sum_above_the_threshold(brain):
+    """The 5-flop's input weights a controller with the touch gene (threshold 3.65, SPEC's
+    fixed ball weight 0.2, gain 3) builds: drive from (1, p, sum(s))."""
+    layout = GeneLayout.for_robot(touch_gene=True)
+    genes = initial_chromosome(layout, brain.wave.weights[0], np.random.default_rng(0),
+                               touch_threshold=3.65)
+    controller = NeuralController(brain, genes, CFG, ControllerConfig(touch_gene=True),
+                                  np.random.default_rng(0))
+    drive = np.array([1.0, 0.9, 3.8]) @ controller.flop5.input_weights
     assert drive[WAVE] == pytest.approx(0.2 * 0.9 + 3.0 * (3.8 - 3.65))
     assert drive[DEFAULT] == 0.03 and drive[[1, 3, 4]].tolist() == [0.0, 0.0, 0.0]
 

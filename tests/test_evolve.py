@@ -475,8 +475,7 @@ def test_ctrl_c_on_two_workers_exits_130_leaves_nothing_and_resumes_to_the_same_
     first, second = read_artefact(whole).meta, read_artefact(stopped).meta
     for key in ("evaluations", "accepted", "best_index", "best_score", "best_samples"):
         assert first[key] == second[key]
-    history = read_evolution(stopped).state.history_evaluation
-    assert history[-1] > partial["evaluations"] or len(history) > 1 + partial["accepted"]
+    assert second["accepted"] > partial["accepted"]  # an acceptance after the interruption
 
 
 # ------------------------------------------------------------------ bad input

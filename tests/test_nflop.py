@@ -159,27 +159,27 @@ def test_a_noise_stream_serves_the_numbers_a_draw_a_tick_gives():
     """Kicks fetched in blocks (across block edges, requests of 50 and 30 in turn, one larger
     than a block) against a Generator asked tick by tick, compared with ==; and a stream of
     another scale is refused."""
-    from anc_cli.brain.nflop import NoiseStream, noise_scale, tick_kicks
+    from anc_cli.brain.nflop import NoiseStream, tick_kicks
 
     five, three = NFlopConfig(n=5), NFlopConfig(n=3, period=12, high_ticks=4)
     one_by_one, stream = np.random.default_rng(5), NoiseStream(np.random.default_rng(5),
-                                                                noise_scale(five), block=70)
+                                                                five.kick_scale, block=70)
     for tick in range(400):
         for cfg in (five, three):
             assert tick_kicks(cfg, stream) == tick_kicks(cfg, one_by_one), tick
     big = stream.take(1000)
-    assert big == one_by_one.normal(0.0, noise_scale(five), size=1000).tolist()
+    assert big == one_by_one.normal(0.0, five.kick_scale, size=1000).tolist()
     with pytest.raises(ValueError, match="scale"):
         tick_kicks(NFlopConfig(n=5, noise_std=0.1), stream)
 
 
 def test_a_running_nflop_ticks_the_same_with_a_generator_or_a_stream():
-    from anc_cli.brain.nflop import NoiseStream, noise_scale
+    from anc_cli.brain.nflop import NoiseStream
 
     cfg, weights = NFlopConfig(n=5), np.random.default_rng(4).normal(0.0, 1.0, (2, 5))
     by_generator, by_stream = NFlop(cfg, weights), NFlop(cfg, weights)
     rng, stream = np.random.default_rng(9), NoiseStream(np.random.default_rng(9),
-                                                         noise_scale(cfg), block=128)
+                                                         cfg.kick_scale, block=128)
     for tick in range(300):
         inputs = np.array([1.0, tick % 7 / 7.0])
         by_generator.advance(inputs, rng)

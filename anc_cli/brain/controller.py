@@ -32,7 +32,7 @@ import numpy as np
 from anc_cli.brain import timing
 from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 from anc_cli.brain.mlp import MLP, forward
-from anc_cli.brain.nflop import NFlop, NFlopConfig, NoiseStream, noise_scale
+from anc_cli.brain.nflop import NFlop, NFlopConfig, NoiseStream
 from anc_cli.config import ControllerConfig, WorldConfig
 
 if TYPE_CHECKING:  # the controller only reads a world it is handed: no pymunk here
@@ -92,15 +92,15 @@ class NeuralController:
         self.wave_net = MLP([blocks["wave_w0"], *brain.wave.weights[1:]], list(brain.wave.biases))
         weights = _flop5_weights(cfg.default_weight, ball_weight)
         if cfg.touch_gene:  # a third input, the summed touch, and a bias from the constant 1
-            weights = _touch_weights(weights, cfg.touch_gain, float(blocks[TOUCH].item()))
+            weights = _with_wave_input(weights, cfg.touch_gain)
+            weights[0, WAVE] = -cfg.touch_gain * float(blocks[TOUCH].item())
         if cfg.latch_weight:  # a last input: whether the latched state is the wave
-            weights = np.vstack([weights, np.zeros((1, 5))])
-            weights[-1, WAVE] = cfg.latch_weight
+            weights = _with_wave_input(weights, cfg.latch_weight)
         self.flop5 = NFlop(_flop(5, cfg.flop_period), weights)
         self.flop3 = NFlop(_flop(3, cfg.timing_period), cfg.position_gain * blocks["w3"])
         # both n-flops draw from the one stream, the 5-flop's kicks first each tick; fetched
         # in blocks, they are the numbers a draw a tick would give (NoiseStream)
-        self.noise = NoiseStream(rng, noise_scale(self.flop5.cfg))
+        self.noise = NoiseStream(rng, self.flop5.cfg.kick_scale)
         self.timing_state = np.eye(n)[0]
         self.wave = forward(self.wave_net, self.timing_state)  # changes only with the timing
         self.outputs = np.full(n, 0.5)
@@ -167,10 +167,10 @@ def _flop5_weights(default_weight: float, ball_weight: float) -> np.ndarray:
     return weights
 
 
-def _touch_weights(weights: np.ndarray, gain: float, threshold: float) -> np.ndarray:
-    """(constant 1, p) -> 5 neurons, extended by the summed touch (a third input): neuron 3
-    gains ``gain * (sum(s) - threshold)``."""
-    extended = np.vstack([weights, np.zeros((1, 5))])
-    extended[0, WAVE] = -gain * threshold
-    extended[2, WAVE] = gain
-    return extended
+def _with_wave_input(weights: np.ndarray, weight: float) -> np.ndarray:
+    """``weights`` (inputs, 5) with one more input, weighted ``weight`` into neuron 3 (the
+    wave) alone. With the summed touch as that input and ``-gain * threshold`` from the
+    constant 1, neuron 3 gains ``gain * (sum(s) - threshold)``."""
+    row = np.zeros((1, 5))
+    row[0, WAVE] = weight
+    return np.vstack([weights, row])

@@ -80,7 +80,8 @@ class NFlopConfig:
 
     @functools.cached_property
     def kick_scale(self) -> float:
-        """:func:`noise_scale`, worked out once (it is asked for every tick)."""
+        """The standard deviation of one substep's noise kick, ``noise_std * sqrt(dt / tau)``
+        (worked out once: it is asked for every tick)."""
         return self.noise_std * np.sqrt(1.0 / (self.tau * self.substeps))
 
 
@@ -91,17 +92,12 @@ def advance(cfg: NFlopConfig, outputs: np.ndarray, k: float, drive: np.ndarray,
     The tick's noise is drawn at once, substep by substep in order, shape (substeps, ..., n).
     """
     rate = 1.0 / (cfg.tau * cfg.substeps)
-    noise = rng.normal(0.0, noise_scale(cfg), size=(cfg.substeps, *outputs.shape))
+    noise = rng.normal(0.0, cfg.kick_scale, size=(cfg.substeps, *outputs.shape))
     excitation = k + drive  # net_i = K + drive_i - (sum_j y_j - y_i) + noise_i
     for kick in noise:
         net = excitation + kick + outputs - outputs.sum(axis=-1, keepdims=True)
         outputs = outputs + rate * (expit(cfg.gain * net) - outputs)
     return outputs
-
-
-def noise_scale(cfg: NFlopConfig) -> float:
-    """The standard deviation of one substep's noise kick: ``noise_std * sqrt(dt / tau)``."""
-    return cfg.kick_scale
 
 
 def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list[float],
@@ -179,11 +175,11 @@ def tick_kicks(cfg: NFlopConfig, noise: np.random.Generator | NoiseStream) -> li
     the same scale."""
     count = cfg.substeps * cfg.n
     if isinstance(noise, NoiseStream):
-        if noise.scale != noise_scale(cfg):
+        if noise.scale != cfg.kick_scale:
             raise ValueError(f"a noise stream of scale {noise.scale} for an n-flop of scale "
-                             f"{noise_scale(cfg)}")
+                             f"{cfg.kick_scale}")
         return noise.take(count)
-    return noise.normal(0.0, noise_scale(cfg), size=count).tolist()
+    return noise.normal(0.0, cfg.kick_scale, size=count).tolist()
 
 
 def expit_scalar(x: float) -> float:

@@ -315,26 +315,26 @@ def replay(
     set of traces (--trace twice or more, or a folder) it plays every one and says which it
     won, and the win rate (also on --draws fresh noise draws).
     """
+    if draws and (artefact is None or no_ball):
+        raise CliError("--draws needs an evolution artefact and the ball")
+    if artefact is not None and baseline is not None:
+        raise CliError("give an evolution artefact or --baseline, not both")
+    name = None if artefact is not None else baseline or "straight"
+    if name is not None and name not in BASELINES:
+        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
     traces = trace_set(trace_paths) if trace_paths else ()
     if len(traces) > 1 or (trace_paths and any(p.is_dir() for p in trace_paths)):
         if gif or view or no_ball or accepted is not None:
             raise CliError("against a set of traces: no --gif, --view, --no-ball or "
                            "--accepted (replay one trace for those)")
-        replay_set(traces, artefact, baseline, weights_dir, draws, out, as_json, quiet)
+        replay_set(traces, artefact, name, weights_dir, draws, out, as_json, quiet)
         return
     trace_path = traces[0] if traces else None
-    if draws and (artefact is None or no_ball):
-        raise CliError("--draws needs an evolution artefact and the ball")
-    if artefact is not None and baseline is not None:
-        raise CliError("give an evolution artefact or --baseline, not both")
     if view and not sys.stderr.isatty():
         raise CliError("--view needs a terminal on stderr")
-    if artefact is None:
-        name = baseline or "straight"
+    if name is not None:
         if trace_path is None:
             raise CliError("--trace is needed to replay a baseline")
-        if name not in BASELINES:
-            raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
         played = replay_baseline(trace_path, name, with_ball=not no_ball)
     else:
         with stage_progress(quiet or not draws) as progress:

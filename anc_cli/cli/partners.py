@@ -4,25 +4,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from anc_cli.cli.app import CliError, report_result
+from anc_cli.cli.app import report_result
 from anc_cli.cli.render import render_partners, stage_progress
-from anc_cli.sim.baselines import BASELINES
 from anc_cli.stages.partners import play_set, set_inputs
 from anc_cli.store.partners import write_partners
 
 
 def replay_set(traces: tuple[Path, ...], artefact: Path | None, baseline: str | None,
-                weights_dir: Path | None, draws: int, out: Path | None, as_json: bool,
-                quiet: bool) -> None:
-    if artefact is not None and baseline is not None:
-        raise CliError("give an evolution artefact or --baseline, not both")
-    if artefact is None and draws:
-        raise CliError("--draws needs an evolution artefact")
-    name = baseline or ("straight" if artefact is None else None)
-    if name is not None and name not in BASELINES:
-        raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
+               weights_dir: Path | None, draws: int, out: Path | None, as_json: bool,
+               quiet: bool) -> None:
+    """Play an evolved robot (``artefact``) or ``baseline`` against ``traces`` (the replay
+    command has checked the options), write the partners artefact to ``out`` if given, and
+    print the result."""
     with stage_progress(quiet) as progress:
-        summary = play_set(traces, artefact, name, weights_dir, draws,
+        summary = play_set(traces, artefact, baseline, weights_dir, draws,
                            on_trace=lambda k: progress("traces", k, len(traces)))
     if out is not None:
         write_partners(out, summary, set_inputs(traces, artefact))

@@ -24,7 +24,7 @@ from anc_cli.brain.controller import Brain, NeuralController
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.config import POOL_SCORES, EvolveConfig
 from anc_cli.seeding import run_stream
-from anc_cli.sim.episode import OnTick, play_trace
+from anc_cli.sim.episode import Controller, OnTick, play_trace
 from anc_cli.sim.game import WON, EpisodeResult, exit_height
 from anc_cli.sim.trace import Trace
 
@@ -134,14 +134,12 @@ def evaluate_game(problem: Problem, genes: np.ndarray, index: int, partner: int 
     return play_scored(problem.traces[partner], controller, index, on_tick)
 
 
-def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int,
-                   partner: int | None = None) -> Evaluation:
+def evaluate_fresh(problem: Problem, genes: np.ndarray, draw: int) -> Evaluation:
     """Replay with fresh noise ``draw`` (0, 1, ...), from a stream no evaluation of the run
-    uses: how a chromosome does when its luck is not the one it was selected with. Every
-    partner's game pooled, or only ``partner``'s. The result's index is ``-1 - draw``."""
-    partners = range(problem.partners) if partner is None else [partner]
-    return pooled([play_scored(problem.traces[k], make_controller(problem, genes, draw, "fresh", k),
-                           -1 - draw) for k in partners])
+    uses: how a chromosome does when its luck is not the one it was selected with, every
+    partner's game pooled. The result's index is ``-1 - draw``."""
+    return pooled([play_scored(trace, make_controller(problem, genes, draw, "fresh", k), -1 - draw)
+                   for k, trace in enumerate(problem.traces)])
 
 
 def pool_score(scores: list[float], how: str) -> float:
@@ -181,9 +179,10 @@ def bending_saved(trace: Trace, result: EpisodeResult) -> float:
     return most - result.wave_activity * (result.ticks - result.release_tick) * dt
 
 
-def play_scored(trace: Trace, controller: NeuralController, index: int,
+def play_scored(trace: Trace, controller: Controller, index: int,
                 on_tick: OnTick | None = None) -> Evaluation:
-    """One game of ``controller`` on ``trace``, as evaluation ``index``."""
+    """One game of ``controller`` (the neural one, or a baseline) on ``trace``, scored as
+    evaluation ``index``."""
     result = play_trace(trace, controller, on_tick)
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,

@@ -58,7 +58,8 @@ def markdown_table(table: list[dict[str, Any]]) -> list[str]:
 
 
 def figure(found: Collection, out: Path, save) -> str | None:
-    """Win rates by set (groups) and robot (bars); hatched: on fresh noise draws."""
+    """Win rates by set (groups) and robot (bars), each labelled with its wins; a black tick:
+    the win rate on fresh noise draws."""
     table = rows(found)
     if not table:
         return None
@@ -68,16 +69,15 @@ def figure(found: Collection, out: Path, save) -> str | None:
                  layout="constrained")  # room for the legend beside the bars
     ax = fig.subplots()
     width = 0.8 / len(robots)
-    colours = dict(zip(robots, (f"C{k}" for k in range(len(robots))), strict=True))
     for j, robot in enumerate(robots):
+        label: str | None = robot  # on the robot's first bar only
         for i, name in enumerate(sets):
             row = next((r for r in table if r["set"] == name and r["robot"] == robot), None)
             if row is None:
                 continue
             x = i - 0.4 + (j + 0.5) * width
-            ax.bar(x, row["win_rate"], width * 0.9, color=colours[robot],
-                   label=robot if i == sets.index(next(r["set"] for r in table
-                                                        if r["robot"] == robot)) else None)
+            ax.bar(x, row["win_rate"], width * 0.9, color=f"C{j}", label=label)
+            label = None
             ax.text(x, row["win_rate"] + 0.01, f"{row['wins']}/{row['traces']}", ha="center",
                     va="bottom", fontsize=7)
             if "fresh_win_rate" in row:

@@ -16,9 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from anc_cli.evolve.fitness import Evaluation, evaluate_fresh
+from anc_cli.evolve.fitness import Evaluation, evaluate_fresh, play_scored
 from anc_cli.sim.baselines import make_baseline
-from anc_cli.sim.episode import play_trace
 from anc_cli.sim.game import WON
 from anc_cli.stages.replay import evolved_robot
 from anc_cli.store.format import ArtefactError, InputRef, input_ref
@@ -96,10 +95,8 @@ def _evolved_games(artefact: Path, path: Path, weights_dir: Path | None,
 
 def _baseline_game(name: str, path: Path) -> PartnerGames:
     trace = read_trace(path)
-    result = play_trace(trace, make_baseline(name, trace.world))
-    game = Evaluation(index=0, fitness=result.fitness, outcome=result.outcome,
-                      ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity)
-    return PartnerGames(path, trace.release_tick, game)
+    return PartnerGames(path, trace.release_tick,
+                        play_scored(trace, make_baseline(name, trace.world), 0))
 
 
 def _summary(played: list[PartnerGames], artefact: Path | None, baseline: str | None,
