@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "anc_cli"
-LEAVES = ("config", "atomic", "seeding")
+LEAVES = ("config", "atomic", "seeding", "builds")
 MAY_IMPORT = {
     "leaves": set(),
     "sim": {"leaves"},
@@ -35,7 +35,7 @@ MAY_IMPORT = {
     "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report"},
 }
 ONLY_IN = {"pymunk": "sim", "typer": "cli", "rich": "cli", "click": "cli", "h5py": "store",
-           "matplotlib": "report", "PIL": "view"}
+           "matplotlib": "report", "PIL": "view", "distributed": "evolve", "dask": "evolve"}
 MAX_LINES = 400
 
 

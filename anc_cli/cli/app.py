@@ -2,7 +2,8 @@
 
 The commands are in :mod:`anc_cli.cli.commands`; :mod:`anc_cli.cli` registers them.
 
-Exit status: 0 success, 1 a failed run (for example a bar not met), 2 bad input (an artefact
+Exit status: 0 success, 1 a failed run (for example a bar not met, or a Dask cluster that
+cannot be reached or goes away), 2 bad input (an artefact
 problem or an impossible option), 130 interrupted. Errors are one line on stderr, no traceback.
 """
 
@@ -19,6 +20,7 @@ from typer.core import TyperGroup
 
 from anc_cli import __version__
 from anc_cli.cli.render import render_summary
+from anc_cli.evolve.driver import ClusterError
 from anc_cli.store.format import ArtefactError
 
 INTERRUPTED = 130
@@ -50,6 +52,8 @@ class AncGroup(TyperGroup):
             return _fail(f"{_command_name(err)}{err.format_message()}")
         except (ArtefactError, CliError) as err:
             return _fail(str(err))
+        except ClusterError as err:  # a cluster unreachable or lost: a failed run
+            return _fail(str(err), 1)
         except (KeyboardInterrupt, typer.Abort):
             return _fail("interrupted", 130)
         if result == INTERRUPTED:  # typer turns Ctrl-C into a silent exit status 130

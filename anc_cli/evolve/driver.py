@@ -26,6 +26,15 @@ from anc_cli.evolve.climber import Candidate, ClimbState, HillClimber, StopRule
 from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled
 
 
+class ClusterError(RuntimeError):
+    """A Dask cluster (:mod:`anc_cli.evolve.cluster`) cannot be used: unreachable, no worker
+    joined it, or a game killed every worker it was given to (one line)."""
+
+
+class ClusterLost(ClusterError):
+    """The scheduler went away mid-run (the run's last checkpoint stays as it was)."""
+
+
 class Evaluator:
     """Evaluates candidates in-process (``workers`` = 1) or in a pool of worker processes."""
 
@@ -114,13 +123,13 @@ def _init_worker(problem: Problem, version, parent: int) -> None:
     global _WORKER_PROBLEM, _WORKER_VERSION
     _WORKER_PROBLEM, _WORKER_VERSION = problem, version
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with(parent)
+    die_with(parent)
 
 
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
 
 
-def _die_with(parent: int) -> None:
+def die_with(parent: int) -> None:
     """On Linux, have the kernel SIGKILL this worker when the process that started it dies:
     a parent killed with SIGKILL (the OOM killer, a batch system's walltime) runs no clean-up,
     and its workers would otherwise play on, orphaned, for ever. A parent that died before the

@@ -9,14 +9,16 @@ run would. An evolved robot is played back by :mod:`anc_cli.stages.replay`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from anc_cli.brain.genome import GeneLayout, initial_chromosome
+from anc_cli.builds import mismatches
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
 from anc_cli.evolve.config import EvolveConfig
@@ -28,6 +30,9 @@ from anc_cli.store.evolution import EvolutionRecord, read_evolution, write_evolu
 from anc_cli.store.format import ArtefactError, InputRef, input_ref
 from anc_cli.store.trace import read_trace
 from anc_cli.store.weights import load_brain
+
+if TYPE_CHECKING:  # Dask is imported when a run asks for a cluster (it costs 0.5 s)
+    from anc_cli.evolve.cluster import Client, ClusterEvaluator
 
 
 @dataclass(frozen=True)
@@ -44,6 +49,7 @@ class EvolveRequest:
     stop: StopRule = StopRule()
     resume: bool = False
     checkpoint_every_s: float = 5.0
+    scheduler: str | None = None  # a Dask scheduler's address or file: the games go there
 
 
 Progress = Callable[[ClimbState, float], None]
@@ -87,8 +93,13 @@ def initial_of(problem: Problem) -> np.ndarray:
                               problem.controller.touch_threshold)
 
 
-def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) -> dict[str, Any]:
-    """Run (or resume) an evolution; returns the summary written into the artefact."""
+def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
+                      client: Client | None = None,
+                      cluster_workers: int | None = None) -> dict[str, Any]:
+    """Run (or resume) an evolution; returns the summary written into the artefact. With
+    ``request.scheduler``, the games are played on that Dask cluster (through ``client`` when
+    given: a sweep's runs share one, each guessing ahead for ``cluster_workers`` of its
+    threads), else on ``request.workers`` local processes."""
     problem, inputs = load_problem(request.traces, request.weights_dir, request.controller,
                                    request.seed)
     trace, layout = problem.trace, layout_of(problem)
@@ -101,23 +112,53 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None) 
         initial, state, elapsed = record.initial, record.state, record.elapsed_s
     began, evaluations_before = time.monotonic(), state.evaluations
     summary: dict[str, Any] = {}
+    warnings = [] if record is None else _resumed_builds(record)
 
     def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
         summary.clear()
         rate = (state.evaluations - evaluations_before) / max(time.monotonic() - began, 1e-9)
         fired = request.stop.reasons(state, elapsed_s, request.evolve.replays_parent)
-        summary.update(_summary(state, request, elapsed_s, fired, rate))
+        summary.update(_summary(state, request, elapsed_s, fired, rate), warnings=warnings)
         write_evolution(request.out, state, initial, evolve=request.evolve,
                         controller=request.controller, world=trace.world, layout=layout,
                         seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
                         summary=summary)
 
-    with Evaluator(problem, request.workers) as evaluator:
+    with _evaluator(problem, request, client, cluster_workers, warnings) as evaluator:
         climber = HillClimber(request.evolve, state, request.seed, request.evolve.widths(layout))
         run(climber, evaluator, request.stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
     return dict(summary)
+
+
+@contextmanager
+def _evaluator(problem: Problem, request: EvolveRequest, client: Client | None,
+               cluster_workers: int | None,
+               warnings: list[str]) -> Iterator[Evaluator | ClusterEvaluator]:
+    """The run's evaluator: local processes, or the cluster (whose workers' builds unlike
+    this process's are added to ``warnings``)."""
+    if request.scheduler is None:
+        with Evaluator(problem, request.workers) as evaluator:
+            yield evaluator
+        return
+    from anc_cli.evolve.cluster import ClusterEvaluator, build_mismatches, connect
+
+    with ExitStack() as stack:
+        if client is None:
+            client = stack.enter_context(connect(request.scheduler))
+        warnings += [f"{worker}: its games may give other bits than this machine's"
+                     for worker in build_mismatches(client)]
+        yield stack.enter_context(ClusterEvaluator(problem, client, cluster_workers))
+
+
+def _resumed_builds(record: EvolutionRecord) -> list[str]:
+    """A warning when the run was begun on other builds than this process's."""
+    differ = mismatches(record.builds)
+    if not differ:
+        return []
+    return [f"{record.path} was begun on other builds ({', '.join(differ)}): the resumed run "
+            f"may not give the bits an uninterrupted one gives"]
 
 
 def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reasons: list[str],
@@ -138,7 +179,8 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "first_win_evaluation": _first_win(state),
         "seconds": round(elapsed_s, 2),
         "evaluations_per_second": round(rate, 3),
-        "workers": request.workers,
+        "workers": request.workers if request.scheduler is None else None,
+        "scheduler": request.scheduler,
         "children": request.evolve.children,
         "stopped": reasons,
         "trace": str(request.traces[0]),

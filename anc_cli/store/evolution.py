@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +64,7 @@ class EvolutionRecord:
     elapsed_s: float
     done: bool
     summary: dict[str, Any]
+    builds: dict[str, str] = field(default_factory=dict)  # what wrote it (anc_cli.builds)
 
     def input_of(self, kind: str, name: str | None = None) -> InputRef:
         """The recorded input of ``kind`` (a weights input by its file name ``<name>.h5``)."""
@@ -176,7 +177,7 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
     return EvolutionRecord(path=where, state=state, initial=np.asarray(artefact["initial"]),
                            evolve=evolve, controller=controller, world=world, layout=layout,
                            seed=artefact.seed, inputs=artefact.inputs, elapsed_s=elapsed,
-                           done=done, summary=artefact.summary)
+                           done=done, summary=artefact.summary, builds=artefact.builds)
 
 
 def _check_layout(where: Path, layout: GeneLayout, world: WorldConfig,

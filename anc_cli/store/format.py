@@ -2,8 +2,9 @@
 
 Every artefact's root carries the attributes ``anc_kind``, ``anc_schema``, ``anc_version``,
 ``created_utc``, ``config`` (JSON), ``seed``, ``inputs`` (JSON list of ``{kind, path, sha256}``),
-plus ``meta`` (JSON, the kind's own small metadata) and ``summary`` (JSON, the kind's headline
-figures). Arrays are datasets, named by their path inside the file (``"history/fitness"``).
+plus ``meta``, ``summary`` (JSON: the kind's small metadata, its headline figures) and
+``builds`` (JSON: :mod:`anc_cli.builds`, the Python, numpy, scipy and pymunk that wrote it;
+older artefacts have none). Arrays are datasets, named by their path (``"history/fitness"``).
 
 Each kind's module in this package declares its (kind, schema) once with :func:`register_kind`
 (importing :mod:`anc_cli.store` registers them all); reading dispatches on (kind, schema), and
@@ -35,6 +36,7 @@ import numpy as np
 
 from anc_cli import __version__
 from anc_cli.atomic import atomic_path
+from anc_cli.builds import builds
 
 ROOT_ATTRS = ("anc_kind", "anc_schema", "anc_version", "created_utc", "config", "seed", "inputs")
 
@@ -114,6 +116,7 @@ class Artefact:
     meta: dict[str, Any] = field(default_factory=dict)
     summary: dict[str, Any] = field(default_factory=dict)
     datasets: dict[str, np.ndarray] = field(default_factory=dict)
+    builds: dict[str, str] = field(default_factory=dict)  # what wrote it (older artefacts: none)
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -193,6 +196,7 @@ def _write_root(fh, kind, schema, config, seed, inputs, meta, summary) -> None:
     attrs["inputs"] = _dumps([ref.to_dict() for ref in inputs])
     attrs["meta"] = _dumps(meta or {})
     attrs["summary"] = _dumps(summary or {})
+    attrs["builds"] = _dumps(builds())  # the bits depend on them (anc_cli.builds)
 
 
 def _dumps(obj: Any) -> str:
@@ -239,6 +243,7 @@ def read_artefact(path: os.PathLike | str, kind: str | None = None) -> Artefact:
         meta=header["meta"],
         summary=header["summary"],
         datasets=datasets,
+        builds=header["builds"],
     )
     _validate(artefact, spec)
     return _upgraded(artefact)
@@ -273,6 +278,7 @@ def describe(artefact: Artefact) -> dict[str, Any]:
         },
         "meta": artefact.meta,
         "summary": artefact.summary,
+        "builds": artefact.builds,
     }
 
 
@@ -318,7 +324,7 @@ def _decode_header(path: Path, fh: h5py.File) -> dict[str, Any]:
     }
     for name in ("anc_schema", "seed"):
         header[name] = _integer(path, name, attrs[name])
-    for name in ("config", "inputs", "meta", "summary"):
+    for name in ("config", "inputs", "meta", "summary", "builds"):
         header[name] = _json(path, name, attrs.get(name, "{}"))
     return header
 

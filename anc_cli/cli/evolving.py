@@ -1,0 +1,153 @@
+"""``anc evolve``: its options, and the request they make (``anc sweep`` parses its evolve
+options with this command's own parser, so both take the same options alike)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from anc_cli.cli.app import CliError, JsonOption, QuietOption, SeedOption, app, report_result
+from anc_cli.cli.render import evolve_progress
+from anc_cli.config import ControllerConfig
+from anc_cli.evolve.climber import StopRule
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
+from anc_cli.stages.partners import trace_set
+
+
+@app.command(epilog="Examples: anc evolve --trace traces/low.h5 --evaluations 800 "
+             "--win-height exit --effort-cost 0.02 --initiator-gene --out "
+             "artefacts/evolved-low.h5 (make all's run) ; anc evolve --trace traces/high.h5 "
+             "--accepted 5000 --workers 2 --resume --out artefacts/evolved-high.h5 (SPEC's 192 "
+             "genes, the paper's rule) ; anc evolve --trace traces/low/train --evaluations 400 "
+             "--out artefacts/evolved-low-partners.h5 (every trace of a folder, each mutant "
+             "plays them all)")
+def evolve(
+    ctx: typer.Context,
+    trace: Annotated[list[Path], typer.Option(
+        "--trace", help="Human trace to evolve against; give it again, or a folder of "
+        "traces, and each mutant plays every one (its partners).")],
+    out: Annotated[Path, typer.Option("--out", help="Evolution artefact to write (and resume).")],
+    weights_dir: Annotated[Path, typer.Option("--weights-dir",
+                                              help="Folder of the four pretrained nets.")]
+    = Path("artefacts"),
+    accepted: Annotated[int | None, typer.Option("--accepted", min=1,
+                                                 help="Stop after this many accepted mutations.")]
+    = None,
+    evaluations: Annotated[int | None, typer.Option("--evaluations", min=1,
+                                                    help="Stop after this many mutants.")] = None,
+    minutes: Annotated[float | None, typer.Option("--minutes", min=0.0,
+                                                  help="Stop after this many minutes.")] = None,
+    target: Annotated[float | None, typer.Option(
+        "--target", help="Stop at this fitness (m): the parent's (with --compare mean: the "
+        "mean of at least 3 replays of it).")]
+    = None,
+    seed: SeedOption = 0,
+    workers: Annotated[int, typer.Option("--workers", min=1,
+                                         help="Evaluation processes (default: all cores).")]
+    = os.cpu_count() or 1,
+    children: Annotated[int, typer.Option("--children", min=1,
+                                          help="Mutants per generation (1: the paper's (1+1)).")]
+    = 1,
+    compare: Annotated[str, typer.Option(
+        "--compare", help="stored: mutants face the parent's score when it was accepted (the "
+        "paper); mean: the parent is replayed every generation and they face its mean.")]
+    = "stored",
+    resolution: Annotated[float, typer.Option(
+        "--resolution", min=0.0, help="Compare heights to this, m (0: to the last bit).")]
+    = 0.0,
+    mutation_size: Annotated[float, typer.Option(
+        "--mutation-size", help="A mutated wave gene changes by up to +- this.")]
+    = EvolveConfig.mutation_size,
+    w3_mutation_size: Annotated[float, typer.Option(
+        "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop), or the "
+        "initiator gene, changes by up to +- this.")]
+    = EvolveConfig.w3_mutation_size,
+    win_height: Annotated[str, typer.Option(
+        "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
+        "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
+    = EvolveConfig.win_height,
+    effort_cost: Annotated[float, typer.Option(
+        "--effort-cost", help="A won game gains this, m, per bend-second it did not spend "
+        "(mean |u - 0.5| x s, of 0.5 over the trace): wins that bend less or sooner rank "
+        "higher (0: the paper's fitness).")]
+    = EvolveConfig.effort_cost,
+    pool_score: Annotated[str, typer.Option(
+        "--pool-score", help="Against several traces, a mutant's score: the mean of its "
+        "games' scores, the worst (min) or the lower quartile (q25).")]
+    = EvolveConfig.pool_score,
+    initiator_gene: Annotated[bool, typer.Option(
+        "--initiator-gene", help="Also evolve the 5-flop's ball weight (presence -> state 3, "
+        "the wave's initiator) from its fixed value: 193 genes, an extension of SPEC's 192.")]
+    = False,
+    touch_gene: Annotated[bool, typer.Option(
+        "--touch-gene", help="Also evolve a threshold on the summed touch readings that drives "
+        "the wave's initiator (a ball pressed into the body reads more than a pinned one): the "
+        "wave can wait for the release. An extension: one more gene.")]
+    = False,
+    latch_weight: Annotated[float, typer.Option(
+        "--latch-weight", help="The 5-flop's own wave state into its wave neuron, with this "
+        "weight: a wave once started keeps on while the ball is there (0: SPEC's wiring).")]
+    = 0.0,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Play the games on this Dask cluster: a scheduler's address "
+        "(tcp://host:8786) or its scheduler file. Default: --workers local processes.")]
+    = None,
+    resume: Annotated[bool, typer.Option("--resume",
+                                         help="Continue the run stored in --out.")] = False,
+    checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
+                                                      help="Checkpoint interval, s.")] = 5.0,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Evolve the controller's 192 genes (193 with --initiator-gene) against a trace ->
+    artefacts/evolved-<name>.h5.
+
+    A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
+    parent if its score (the ball's rise, m; a win's, with --win-height exit, the gap's exit,
+    plus --effort-cost per bend-second it saved) is at least the parent's. Results depend only
+    on --seed, never on --workers or --scheduler. Without --resume an existing --out is replaced.
+    """
+    request = request_of(ctx.params)
+    with evolve_progress(quiet, evaluations) as progress:
+        summary = evolve_experiment(request, progress)
+    warn(summary.get("warnings", []))
+    report_result(dict(summary, out=str(out)), as_json, quiet)
+
+
+def request_of(params: dict[str, Any]) -> EvolveRequest:
+    """The request ``anc evolve``'s parsed options ``params`` make (CliError for a missing
+    budget or an impossible setting)."""
+    p = params
+    stop = StopRule(accepted=p["accepted"], evaluations=p["evaluations"],
+                    minutes=p["minutes"], target=p["target"])
+    if not stop.is_set():
+        raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
+    return EvolveRequest(
+        traces=trace_set(p["trace"]), weights_dir=p["weights_dir"], out=p["out"],
+        seed=p["seed"], workers=p["workers"], scheduler=p["scheduler"],
+        evolve=_evolve_config(**{name: p[name] for name in EVOLVE_OPTIONS}),
+        controller=ControllerConfig(initiator_gene=p["initiator_gene"],
+                                    touch_gene=p["touch_gene"],
+                                    latch_weight=p["latch_weight"]),
+        stop=stop, resume=p["resume"], checkpoint_every_s=p["checkpoint_seconds"])
+
+
+EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
+                  "win_height", "effort_cost", "pool_score")  # the EvolveConfig fields set
+
+
+def _evolve_config(**settings: Any) -> EvolveConfig:
+    try:
+        return EvolveConfig(**settings)
+    except ValueError as err:
+        raise CliError(f"anc evolve: {err}") from None
+
+
+def warn(warnings: list[str]) -> None:
+    """Each warning of a run, a line on stderr."""
+    for warning in warnings:
+        typer.echo(f"anc: warning: {warning}", err=True)

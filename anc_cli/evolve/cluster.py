@@ -1,0 +1,166 @@
+"""Games on a Dask ``distributed`` cluster: the evaluator behind ``anc evolve --scheduler``.
+
+:class:`ClusterEvaluator` has the interface of :class:`anc_cli.evolve.driver.Evaluator`, so
+:func:`anc_cli.evolve.driver.run` drives it unchanged: one task per (candidate, partner),
+results gathered in submission order, so a run's result does not depend on the cluster (the
+same bits as ``--workers 1``, given the same builds of Python, numpy and pymunk).
+
+The problem (traces, nets, configs: small arrays) travels once per worker, as a worker plugin
+(:class:`ProblemPlugin`): the scheduler hands it to every worker, also to one that joins or is
+restarted mid-run, so workers need no shared filesystem and tasks carry genes and indices only.
+A worker that dies mid-game has its task rescheduled elsewhere by the scheduler (a game is a
+pure function of its inputs: the result is the same). A scheduler that goes away cancels every
+future; :class:`ClusterLost` says so, and the run's last checkpoint stays as it was.
+
+Games guessed ahead from a parent that is then replaced are cancelled: a game not yet started
+is dropped, one already playing runs to its end on its worker and is thrown away.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import uuid
+from concurrent.futures import CancelledError
+from pathlib import Path
+
+from distributed import Client, KilledWorker, get_worker
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from anc_cli.builds import builds, mismatches
+from anc_cli.evolve.climber import Candidate
+from anc_cli.evolve.driver import ClusterError, ClusterLost
+from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled
+
+CONNECT_TIMEOUT_S = 10.0  # for the scheduler to answer
+WORKERS_TIMEOUT_S = 60.0  # for a first worker to join it
+SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
+
+
+def is_address(scheduler: str) -> bool:
+    """Whether ``scheduler`` is a scheduler's address (else it must be a scheduler file)."""
+    return scheduler.startswith(SCHEMES)
+
+
+def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
+    """A client of the scheduler at ``scheduler`` (an address such as ``tcp://host:8786``, or
+    the path of a scheduler file written by ``dask scheduler --scheduler-file``), with at
+    least one worker. ClusterError, one line, when there is none to be had.
+
+    The client's own logs (a lost connection's tracebacks, on stderr) are silenced: what
+    fails reaches the caller as ClusterError or :class:`ClusterLost`, said once."""
+    for name in ("distributed", "distributed.client"):
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    if not is_address(scheduler) and not Path(scheduler).is_file():
+        raise ClusterError(f"{scheduler}: neither a scheduler's address (tcp://host:8786) "
+                           f"nor a scheduler file")
+    try:
+        if is_address(scheduler):
+            client = Client(scheduler, timeout=timeout_s, set_as_default=False)
+        else:
+            client = Client(scheduler_file=str(Path(scheduler)), timeout=timeout_s,
+                            set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise ClusterError(f"no Dask scheduler answers at {scheduler} "
+                           f"({_first_line(err)})") from None
+    try:
+        client.wait_for_workers(1, timeout=WORKERS_TIMEOUT_S)
+    except (OSError, TimeoutError) as err:
+        client.close()
+        raise ClusterError(f"no Dask worker joined the scheduler at {scheduler} within "
+                           f"{WORKERS_TIMEOUT_S:.0f} s ({_first_line(err)})") from None
+    return client
+
+
+def build_mismatches(client: Client) -> list[str]:
+    """Each worker whose builds (:func:`anc_cli.builds.builds`) differ from this process's,
+    with how: its games may then give other bits than this machine's."""
+    ours = builds()
+    return [f"worker {worker}: {', '.join(differ)}"
+            for worker, theirs in sorted(client.run(builds).items())
+            if (differ := mismatches(theirs, ours))]
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__
+
+
+class ProblemPlugin(WorkerPlugin):
+    """A run's problem, kept by every worker of the cluster under ``name``."""
+
+    idempotent = True  # registered again under its name (a reconnect): the worker keeps it
+
+    def __init__(self, name: str, problem: Problem) -> None:
+        self.name, self.problem = name, problem
+
+
+def _problem_on_worker(name: str) -> Problem:
+    return get_worker().plugins[name].problem
+
+
+def play_on_worker(name: str, candidate: Candidate, partner: int) -> Evaluation:
+    """A candidate's game with ``partner``, on a worker, against the problem it keeps."""
+    game = evaluate_game(_problem_on_worker(name), candidate.genes, candidate.noise, partner)
+    return dataclasses.replace(game, index=candidate.index)
+
+
+class ClusterEvaluator:
+    """Evaluates candidates on a Dask cluster. ``workers`` (how many generations are guessed
+    ahead; never what a game gives) is the cluster's threads when the run starts, or the
+    share given (runs sharing a cluster)."""
+
+    def __init__(self, problem: Problem, client: Client, workers: int | None = None) -> None:
+        self.problem, self.client = problem, client
+        self.name = f"anc-problem-{uuid.uuid4().hex}"  # one run's problem among others'
+        client.register_plugin(ProblemPlugin(self.name, problem), name=self.name)
+        self.workers = workers or max(1, sum(client.nthreads().values()))
+
+    def supersede(self, version: int) -> None:
+        """Nothing to tell the workers: the driver cancels the abandoned generations."""
+
+    def submit(self, candidates: list[Candidate]) -> ClusterRunning:
+        partners = range(self.problem.partners)
+        futures = [self.client.submit(play_on_worker, self.name, c, k, pure=False,
+                                      key=f"anc-game-{c.index}-{k}-{uuid.uuid4().hex}")
+                   for c in candidates for k in partners]
+        return ClusterRunning(self.problem, candidates, futures)
+
+    def map(self, candidates: list[Candidate]) -> list[Evaluation]:
+        return self.submit(candidates).results()
+
+    def close(self) -> None:
+        """Forget the problem on the workers (the client stays its owner's to close)."""
+        if self.client.status == "running":
+            try:
+                self.client.unregister_worker_plugin(self.name)
+            except (OSError, ValueError, KeyError, TimeoutError):
+                pass  # a worker that never had it, or a cluster going down: nothing to forget
+
+    def __enter__(self) -> ClusterEvaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class ClusterRunning:
+    """One generation's games on the cluster; :meth:`results` waits for them, in order."""
+
+    def __init__(self, problem: Problem, candidates: list[Candidate], futures: list) -> None:
+        self.problem, self.candidates, self.futures = problem, candidates, futures
+
+    def results(self) -> list[Evaluation]:
+        partners = self.problem.partners
+        try:
+            games = [future.result() for future in self.futures]
+        except CancelledError as err:  # every future is cancelled when the scheduler goes
+            raise ClusterLost(f"lost the Dask scheduler ({_first_line(err)})") from None
+        except KilledWorker as err:  # a game that killed every worker it was given to
+            raise ClusterError(f"a game's workers all died ({_first_line(err)})") from None
+        return [pooled(games[start:start + partners])
+                for start in range(0, len(games), partners)]
+
+    def cancel(self) -> None:
+        for future in self.futures:
+            future.cancel()
