@@ -9,7 +9,7 @@ nowhere else.
 May import: any package of anc_cli.
 """
 
-from anc_cli.cli import commands, evolving  # noqa: F401  (registers the commands on the app)
+from anc_cli.cli import commands, evolving, sweeping  # noqa: F401  (registers the commands)
 from anc_cli.cli.app import app, main, reflow_help
 
 reflow_help()

@@ -118,18 +118,19 @@ def evolve(
     report_result(dict(summary, out=str(out)), as_json, quiet)
 
 
-def request_of(params: dict[str, Any]) -> EvolveRequest:
-    """The request ``anc evolve``'s parsed options ``params`` make (CliError for a missing
-    budget or an impossible setting)."""
+def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveRequest:
+    """The request ``anc evolve``'s parsed options ``params`` make (CliError, naming
+    ``command``, for a missing budget or an impossible setting)."""
     p = params
     stop = StopRule(accepted=p["accepted"], evaluations=p["evaluations"],
                     minutes=p["minutes"], target=p["target"])
     if not stop.is_set():
-        raise CliError("give a budget: --accepted, --evaluations, --minutes or --target")
+        raise CliError(f"{command}: give a budget: --accepted, --evaluations, --minutes or "
+                       f"--target")
     return EvolveRequest(
         traces=trace_set(p["trace"]), weights_dir=p["weights_dir"], out=p["out"],
         seed=p["seed"], workers=p["workers"], scheduler=p["scheduler"],
-        evolve=_evolve_config(**{name: p[name] for name in EVOLVE_OPTIONS}),
+        evolve=_evolve_config(command, **{name: p[name] for name in EVOLVE_OPTIONS}),
         controller=ControllerConfig(initiator_gene=p["initiator_gene"],
                                     touch_gene=p["touch_gene"],
                                     latch_weight=p["latch_weight"]),
@@ -140,11 +141,11 @@ EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_muta
                   "win_height", "effort_cost", "pool_score")  # the EvolveConfig fields set
 
 
-def _evolve_config(**settings: Any) -> EvolveConfig:
+def _evolve_config(command: str, **settings: Any) -> EvolveConfig:
     try:
         return EvolveConfig(**settings)
     except ValueError as err:
-        raise CliError(f"anc evolve: {err}") from None
+        raise CliError(f"{command}: {err}") from None
 
 
 def warn(warnings: list[str]) -> None:

@@ -168,6 +168,62 @@ def evolve_progress(quiet: bool, total: int | None) -> Iterator[EvolveProgress]:
         yield EvolveProgress(progress, total)
 
 
+def render_sweep(summary: dict[str, Any]) -> None:
+    """A sweep's runs, a row each, and how many were run now and skipped."""
+    table = Table(title=f"sweep {summary['out_dir']}: {summary['finished_now']} run now, "
+                        f"{summary['skipped']} finished before", title_justify="left")
+    columns = {"setting": "setting", "seed": "seed", "status": "was", "evaluations": "evals",
+               "best_fitness": "best m", "won": "won", "first_win_evaluation": "1st win",
+               "fresh_wins": "fresh wins", "held_out_win_rate": "held-out"}
+    for column, heading in columns.items():
+        table.add_column(heading, justify="left" if column in ("setting", "status")
+                         else "right")
+    for run in summary["results"]:
+        table.add_row(*(_cell(run.get(column)) for column in columns))
+    stdout.print(table)
+
+
+def _cell(value: Any) -> str:
+    if value is None or value == "":
+        return "-"
+    return f"{value:.4f}" if isinstance(value, float) else str(value)
+
+
+class SweepProgress:
+    """One bar for a sweep: runs finished, the evaluations of the runs under way and done,
+    and the best fitness so far."""
+
+    def __init__(self, progress: Progress | None, total: int) -> None:
+        self._progress = progress
+        self._task = None if progress is None else progress.add_task(
+            "sweep", total=total, evaluations=0, best=float("nan"))
+        self._evaluations: dict[str, int] = {}
+        self._best: dict[str, float] = {}
+        self._done = 0
+
+    def __call__(self, out: str, figures: dict[str, Any]) -> None:
+        self._evaluations[out] = figures["evaluations"]
+        self._best[out] = figures["best_fitness"]
+        self._done += bool(figures.get("done"))
+        if self._progress is not None:
+            self._progress.update(self._task, completed=self._done,
+                                  evaluations=sum(self._evaluations.values()),
+                                  best=max(self._best.values()))
+
+
+@contextmanager
+def sweep_progress(quiet: bool, total: int) -> Iterator[SweepProgress]:
+    """A rich bar on stderr for ``anc sweep`` (none with ``quiet``)."""
+    if quiet:
+        yield SweepProgress(None, total)
+        return
+    columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("evaluations {task.fields[evaluations]}  "
+                          "best {task.fields[best]:.4f} m"), TimeElapsedColumn())
+    with Progress(*columns, console=stderr) as progress:
+        yield SweepProgress(progress, total)
+
+
 def _flat(values: dict[str, Any]) -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for key, value in values.items():

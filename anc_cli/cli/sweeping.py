@@ -1,0 +1,89 @@
+"""``anc sweep``: many ``anc evolve`` runs, over seeds and a grid of settings.
+
+Its evolve options are parsed by ``anc evolve``'s own parser, so a sweep takes every option
+``anc evolve`` takes, with the same checks and defaults, and nothing is declared twice.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated, Any
+
+import click
+import typer
+
+from anc_cli.cli.app import CliError, JsonOption, QuietOption, app, report_result
+from anc_cli.cli.evolving import request_of, warn
+from anc_cli.cli.render import render_sweep, sweep_progress
+from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
+
+SWEEPS_OWN = ("--seed", "--out", "--resume", "--workers", "--scheduler", "--json", "--quiet",
+              "-q")  # evolve options a sweep sets itself, per run or for all
+
+
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
+             epilog="Examples: anc sweep --seeds 0-9 --trace traces/low.h5 --evaluations 800 "
+             "--win-height exit --effort-cost 0.02 --initiator-gene --out-dir sweeps/low ; "
+             "anc sweep --seeds 0-2 --trace traces/high.h5 --evaluations 200 --grid "
+             "effort-cost=0,0.02 --out-dir sweeps/grid --scheduler tcp://10.0.0.5:8786 ; "
+             "anc report sweeps/low (the statistics over the seeds)")
+def sweep(
+    ctx: typer.Context,
+    seeds: Annotated[str, typer.Option("--seeds", help="The runs' seeds: 0-9, 0,3,7 or "
+                                       "0-4,10.")],
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder of the runs' artefacts "
+                                          "(a sub-folder per grid setting).")],
+    grid: Annotated[list[str] | None, typer.Option(
+        "--grid", help="A setting to vary, NAME=V1,V2 (an anc evolve option's name, such as "
+        "effort-cost=0,0.02); give it again for a cross of settings.")] = None,
+    held_out: Annotated[list[Path] | None, typer.Option(
+        "--held-out", help="Also play each run's best against these traces (files or "
+        "folders): the report's held-out wins.")] = None,
+    draws: Annotated[int, typer.Option("--draws", min=0, help="Fresh noise draws each run's "
+                                       "best is replayed on (the report's fresh wins).")] = 4,
+    workers: Annotated[int, typer.Option("--workers", min=1, help="Runs at once on local "
+                                         "processes (default: all cores).")]
+    = os.cpu_count() or 1,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Run on this Dask cluster instead: a scheduler's address "
+        "(tcp://host:8786) or its scheduler file.")] = None,
+    as_json: JsonOption = False,
+    quiet: QuietOption = False,
+) -> None:
+    """Evolve once per seed (and grid setting) -> DIR/[SETTING/]seed-K.h5, each best replayed
+    beside it (seed-K.replay.h5, seed-K.held-out.h5).
+
+    Every option after these is an anc evolve option (see anc evolve --help): the trace(s),
+    the budget and the climber's settings, the same for every run. Each run is resumable and
+    ends where anc evolve --seed K ends, bit for bit, on any --workers or cluster; running the
+    same command again continues unfinished runs and skips finished ones. Then anc report DIR
+    gives the statistics over the seeds.
+    """
+    base = request_of(_evolve_params(ctx, out_dir), "anc sweep")
+    try:
+        runs = plan(base, parse_seeds(seeds), parse_grid(grid or []), out_dir)
+    except (ValueError, TypeError) as err:
+        raise CliError(f"anc sweep: {err}") from None
+    with sweep_progress(quiet, len(runs)) as progress:
+        summary = run_sweep(runs, held_out or [], draws, workers, scheduler, progress)
+    warn([w for result in summary["results"] for w in result.get("warnings", [])])
+    summary["out_dir"] = str(out_dir)
+    if as_json or quiet:
+        report_result(summary, as_json, quiet)
+    else:
+        render_sweep(summary)
+
+
+def _evolve_params(ctx: typer.Context, out_dir: Path) -> dict[str, Any]:
+    """The evolve options among the sweep's own, parsed by ``anc evolve``'s parser."""
+    own = [arg for arg in ctx.args if arg.split("=")[0] in SWEEPS_OWN]
+    if own:
+        raise CliError(f"anc sweep: {own[0]} is the sweep's to set (see anc sweep --help)")
+    evolve = ctx.parent.command.get_command(ctx.parent, "evolve")
+    try:
+        parsed = evolve.make_context("anc sweep", [*ctx.args, "--out", str(out_dir)],
+                                     parent=ctx.parent)
+    except click.UsageError as err:
+        raise CliError(f"anc sweep: {err.format_message()}") from None
+    return parsed.params

@@ -1,0 +1,141 @@
+"""``anc sweep``: each (setting, seed) is the run ``anc evolve --seed K`` makes, bit for bit,
+on local processes or a Dask cluster; running it again resumes and skips; bad input is one
+line and exit status 2."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from anc_cli.cli import app
+from anc_cli.stages.sweep import parse_grid, parse_seeds
+from anc_cli.store.format import read_artefact
+from tests.dask_cluster import Cluster
+from tests.test_evolve import GOLDEN, evolve_args, one_error_line, same_run
+
+BUDGET = ["--evaluations", "8", "--children", "2"]
+
+
+def sweep_args(trace: Path, out_dir: Path, seeds: str, *extra: str) -> list[str]:
+    return ["sweep", "--seeds", seeds, "--out-dir", str(out_dir), "--draws", "1", "--json",
+            "--quiet", "--trace", str(trace), "--weights-dir", str(GOLDEN), *BUDGET, *extra]
+
+
+@pytest.fixture(scope="module")
+def serial_runs(short_trace, tmp_path_factory) -> dict[int, Path]:
+    """``anc evolve --seed K --workers 1`` for seeds 0, 1 and 2."""
+    from typer.testing import CliRunner
+
+    folder, runs = tmp_path_factory.mktemp("serial"), {}
+    for seed in range(3):
+        runs[seed] = folder / f"seed-{seed}.h5"
+        result = CliRunner().invoke(app, evolve_args(short_trace, runs[seed], *BUDGET,
+                                                     "--seed", str(seed), "--workers", "1"))
+        assert result.exit_code == 0, result.output
+    return runs
+
+
+def test_seeds_and_grids_parse_to_what_they_say():
+    assert parse_seeds("0-3,7,2") == (0, 1, 2, 3, 7)
+    assert parse_grid([]) == [()]
+    cost, compare = ("effort-cost", 0.0), ("compare", "stored")
+    assert parse_grid(["effort-cost=0,0.02", "compare=stored,mean"]) == [
+        (cost, compare), (cost, ("compare", "mean")),
+        (("effort-cost", 0.02), compare), (("effort-cost", 0.02), ("compare", "mean"))]
+    assert parse_grid(["children=1,2", "touch-gene=true"])[1] == (("children", 2),
+                                                                  ("touch-gene", True))
+
+
+def test_a_sweep_is_its_seeds_runs_and_again_it_skips_them(runner, short_trace, serial_runs,
+                                                           tmp_path):
+    result = runner.invoke(app, sweep_args(short_trace, tmp_path, "0-2", "--workers", "2"))
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["runs"] == 3 and summary["finished_now"] == 3
+    for seed, serial in serial_runs.items():
+        assert same_run(serial, tmp_path / f"seed-{seed}.h5")
+        replay = read_artefact(tmp_path / f"seed-{seed}.replay.h5")
+        assert replay.kind == "trajectory" and replay.summary["fresh_draws"] == 1
+    again = json.loads(runner.invoke(app, sweep_args(short_trace, tmp_path, "0-2")).stdout)
+    assert again["finished_now"] == 0 and again["skipped"] == 3
+    assert [r["status"] for r in again["results"]] == ["finished"] * 3
+    (tmp_path / "seed-1.replay.h5").unlink()  # killed between its evolution and its replay
+    third = json.loads(runner.invoke(app, sweep_args(short_trace, tmp_path, "0-2")).stdout)
+    assert third["finished_now"] == 1 and (tmp_path / "seed-1.replay.h5").exists()
+    assert same_run(serial_runs[1], tmp_path / "seed-1.h5")
+
+
+def test_a_grid_gives_a_folder_per_setting_with_the_settings_runs(runner, short_trace,
+                                                                  serial_runs, tmp_path):
+    result = runner.invoke(app, sweep_args(short_trace, tmp_path, "1", "--workers", "2",
+                                           "--grid", "effort-cost=0,0.02"))
+    assert result.exit_code == 0, result.output
+    assert same_run(serial_runs[1], tmp_path / "effort-cost=0.0" / "seed-1.h5")
+    costly = read_artefact(tmp_path / "effort-cost=0.02" / "seed-1.h5")
+    assert costly.config["evolve"]["effort_cost"] == 0.02
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="process groups: POSIX")
+def test_an_interrupted_sweep_resumes_to_the_same_runs(runner, short_trace, serial_runs,
+                                                        tmp_path):
+    command = [sys.executable, "-m", "anc_cli", *sweep_args(
+        short_trace, tmp_path, "0-1", "--workers", "2", "--checkpoint-seconds", "0")]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not _under_way(tmp_path / "seed-0.h5"):
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert not read_artefact(tmp_path / "seed-0.h5").meta["done"]
+    result = runner.invoke(app, sweep_args(short_trace, tmp_path, "0-1", "--workers", "2"))
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["results"][0]["status"] == "unfinished"
+    for seed in (0, 1):
+        assert same_run(serial_runs[seed], tmp_path / f"seed-{seed}.h5")
+
+
+def _under_way(path: Path) -> bool:
+    try:
+        return read_artefact(path).meta["evaluations"] >= 2
+    except Exception:  # not written yet, or being renamed into place
+        return False
+
+
+def test_a_sweep_on_a_cluster_is_the_same_runs(runner, short_trace, serial_runs,
+                                               tmp_path_factory):
+    cluster = Cluster(tmp_path_factory.mktemp("dask"))
+    try:
+        out = tmp_path_factory.mktemp("on-cluster")
+        result = runner.invoke(app, sweep_args(short_trace, out, "0-2", "--scheduler",
+                                               str(cluster.scheduler_file)))
+    finally:
+        cluster.stop()
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["scheduler"] == str(cluster.scheduler_file)
+    for seed, serial in serial_runs.items():
+        assert same_run(serial, out / f"seed-{seed}.h5")
+
+
+@pytest.mark.parametrize(("extra", "said"), [
+    (["--grid", "bogus=1,2"], "no evolve setting is called 'bogus'"),
+    (["--grid", "children=two"], "children=two is not a whole number"),
+    (["--seed", "3"], "--seed is the sweep's to set"),
+    (["--compare", "median"], "compare"),
+])
+def test_bad_sweep_options_are_one_line(runner, short_trace, tmp_path, extra, said):
+    line = one_error_line(runner.invoke(app, sweep_args(short_trace, tmp_path, "0", *extra)))
+    assert said in line and "anc sweep" in line
+    assert not any(tmp_path.iterdir())
+
+
+def test_backward_seeds_are_one_line(runner, short_trace, tmp_path):
+    line = one_error_line(runner.invoke(app, sweep_args(short_trace, tmp_path, "5-2")))
+    assert "runs backwards" in line
