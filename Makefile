@@ -34,7 +34,7 @@ CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
-.PHONY: install test test-long all bench clean traces golden paper partners
+.PHONY: install test test-long all bench clean traces golden paper partners sweep
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
@@ -114,6 +114,25 @@ paper: install
 		$(foreach t,low high,$(ART)/paper/evolved-$(t).h5 $(ART)/paper/replay-$(t).h5 \
 		$(ART)/paper/replay-$(t)-noball.h5)
 	$(ANC) report $(ART)/paper --out $(ART)/paper/report
+
+# both experiments over 10 seeds, with make all's climber and with the paper's rules (no
+# price on bending, the ball's centre as h_f, SPEC's 192 genes: the ablation), each best also
+# played against its held-out partners; then the statistics over the seeds (README,
+# "Sweeps"). Local processes by default; SCHEDULER=tcp://host:8786 (or a scheduler file)
+# sends the games to a Dask cluster. Interrupted, it resumes where it stopped
+SWEEP ?= sweeps
+SWEEP_SEEDS ?= 0-9
+SCHEDULER ?=
+SWEEP_ON = $(if $(SCHEDULER),--scheduler $(SCHEDULER),--workers $(WORKERS))
+PAPER_RULES_high := --evaluations 1500
+sweep: install $(NETS)
+	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t).h5 \
+		--weights-dir $(ART) $(BUDGET_$(t)) $(CLIMBER) --held-out traces/$(t)/held-out \
+		$(SWEEP_ON) --out-dir $(SWEEP)/climber/$(t) &&) true
+	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t).h5 \
+		--weights-dir $(ART) $(if $(PAPER_RULES_$(t)),$(PAPER_RULES_$(t)),$(BUDGET_$(t))) \
+		--held-out traces/$(t)/held-out $(SWEEP_ON) --out-dir $(SWEEP)/paper-rules/$(t) &&) true
+	$(ANC) report $(SWEEP) --out $(SWEEP)/report
 
 # the golden weights the tests compare against (remake only on purpose, and say why)
 golden: install

@@ -20,6 +20,7 @@ run ``noise``          (3, i)                      the neuron noise of evaluatio
 run ``fresh``          (4, d)                      fresh noise draw d of ``anc replay --draws``
                        (4, d, k)                   ... with partner k >= 1
 bot                    none: ``default_rng(seed)``  a scripted human's habits (``--bot``)
+report ``bootstrap``   (100,), seed 0              the bootstrap CIs of ``anc report`` on a sweep
 =====================  ==========================  ==========================================
 
 The pretraining and the run keys are spawn keys of different lengths, so no pretraining stream
@@ -34,6 +35,7 @@ import numpy as np
 
 PRETRAIN_STREAMS = {"timing": 1, "wave": 2, "position": 3, "presence": 4, "contacts": 5}
 RUN_STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4}
+REPORT_STREAMS = {"bootstrap": 100}  # far from the pretraining keys: never one of theirs
 
 
 def pretrain_stream(seed: int, name: str) -> np.random.Generator:
@@ -48,6 +50,11 @@ def run_stream(seed: int, name: str, index: int = 0, partner: int = 0) -> np.ran
         raise ValueError(f"a partner is numbered from 0, got {partner}")
     key = (RUN_STREAMS[name], index) if partner == 0 else (RUN_STREAMS[name], index, partner)
     return _generator(seed, key)
+
+
+def report_stream(name: str) -> np.random.Generator:
+    """A report's stream (its statistics are of artefacts: no run's seed is theirs)."""
+    return _generator(0, (REPORT_STREAMS[name],))
 
 
 def bot_stream(seed: int) -> np.random.Generator:

@@ -4,20 +4,24 @@ line and exit status 2."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import shutil
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from anc_cli.cli import app
 from anc_cli.stages.sweep import parse_grid, parse_seeds
 from anc_cli.store.format import read_artefact
+from anc_cli.store.trace import read_trace, write_trace
 from tests.dask_cluster import Cluster
-from tests.test_evolve import GOLDEN, evolve_args, one_error_line, same_run
+from tests.test_evolve import GOLDEN, ROOT, evolve_args, one_error_line, same_run
 
 BUDGET = ["--evaluations", "8", "--children", "2"]
 
@@ -139,3 +143,72 @@ def test_bad_sweep_options_are_one_line(runner, short_trace, tmp_path, extra, sa
 def test_backward_seeds_are_one_line(runner, short_trace, tmp_path):
     line = one_error_line(runner.invoke(app, sweep_args(short_trace, tmp_path, "5-2")))
     assert "runs backwards" in line
+
+
+# ------------------------------------------------------------------ statistics over seeds
+def test_a12_and_the_medians_description():
+    from anc_cli.report.sweep import a12, describe
+
+    assert a12(np.array([1.0, 2.0, 3.0]), np.array([1.0, 2.0, 3.0])) == 0.5
+    assert a12(np.array([4.0, 5.0]), np.array([1.0, 2.0])) == 1.0
+    assert a12(np.array([1.0, 3.0]), np.array([2.0])) == 0.5
+    values = np.array([0.1, 0.4, 0.2, 0.9, 0.3])
+    described = describe(values)
+    assert described["median"] == 0.3 and described["iqr"] == [0.2, 0.4]
+    low, high = described["ci95"]
+    assert 0.1 <= low <= 0.3 <= high <= 0.9 and describe(values) == described  # its own stream
+    assert describe(np.array([]))["median"] is None and describe(values[:2])["ci95"] is None
+
+
+@pytest.fixture(scope="module")
+def experiments_sweep(short_trace, tmp_path_factory) -> Path:
+    """Three seeds of each experiment, on the shipped traces cut to 3 s after the release
+    (named high.h5 and low.h5: the experiments' names)."""
+    from typer.testing import CliRunner
+
+    traces, folder = tmp_path_factory.mktemp("cut"), tmp_path_factory.mktemp("sweep")
+    for name in ("low", "high"):
+        trace = read_trace(ROOT / "traces" / f"{name}.h5")
+        end = trace.release_tick + 180
+        cut = dataclasses.replace(trace, move=trace.move[:end], bend=trace.bend[:end])
+        path = write_trace(traces / f"{name}.h5", cut, seed=1)
+        result = CliRunner().invoke(app, [
+            "sweep", "--seeds", "0-2", "--out-dir", str(folder / name), "--draws", "2",
+            "--quiet", "--trace", str(path), "--weights-dir", str(GOLDEN),
+            "--evaluations", "4", "--workers", "2"])
+        assert result.exit_code == 0, result.output
+    return folder
+
+
+def test_the_report_of_a_sweep_tests_the_findings_across_seeds(runner, experiments_sweep,
+                                                               tmp_path):
+    from scipy import stats
+
+    result = runner.invoke(app, ["report", str(experiments_sweep), "--out", str(tmp_path),
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    sweep = json.loads(result.stdout)["sweep"]
+    assert set(sweep["groups"]) == {"low", "high"}
+    for group in sweep["groups"].values():
+        assert group["seeds"] == [0, 1, 2]
+        assert {"median", "iqr", "ci95", "n"} <= set(group["best_fitness"])
+    waves = {name: [read_artefact(experiments_sweep / name / f"seed-{k}.replay.h5")
+                    .summary["wave_activity"] for k in range(3)] for name in ("high", "low")}
+    assert sweep["groups"]["high"]["wave_activity"]["median"] == np.median(waves["high"])
+    wave = next(v for v in sweep["verdicts"] if "less wave" in v["claim"])
+    assert wave["groups"] == ["high", "low"] and wave["seeds"] == 3
+    assert wave["p_value"] == stats.mannwhitneyu(waves["high"], waves["low"],
+                                                 alternative="less").pvalue
+    assert 0.0 <= wave["a12"] <= 1.0 and wave["holds"] == (wave["p_value"] < 0.05)
+    assert {"report.md", "index.html", "sweep-measures.png"} <= {p.name for p in
+                                                                 tmp_path.iterdir()}
+    assert "Mann-Whitney U" in (tmp_path / "report.md").read_text()
+
+
+def test_a_sweep_run_without_its_replay_is_one_line(runner, experiments_sweep, tmp_path):
+    broken = tmp_path / "broken"
+    shutil.copytree(experiments_sweep, broken)
+    (broken / "low" / "seed-1.replay.h5").unlink()
+    line = one_error_line(runner.invoke(app, ["report", str(broken), "--out",
+                                              str(tmp_path / "out")]))
+    assert "seed-1.h5" in line and "no replay" in line

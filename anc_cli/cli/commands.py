@@ -23,6 +23,7 @@ from anc_cli.cli.render import (
     render_info,
     render_pretrain,
     render_report,
+    render_sweep_report,
     stage_progress,
 )
 from anc_cli.cli.screen import play_trajectory, record_live
@@ -245,20 +246,27 @@ def report(
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Turn a folder of artefacts into report.md, index.html and figures.
+    """Turn a folder of artefacts into report.md, index.html and figures; a sweep's folder
+    (anc sweep) into the statistics over its seeds.
 
     Figures: fitness against accepted mutations, ball height over time (evolved robots and
     baselines), a kymograph of the muscle commands, 5-flop state occupancy, the intrinsic share
     of activity, pretraining curves and bars; a table sets the experiments against the paper's
-    findings.
+    findings. On a sweep: each group's median, IQR and bootstrap 95 % CI per measure, and
+    each finding's test across seeds (Mann-Whitney U and A12, or a binomial test), with strip
+    plots; --json gives them under sweep.groups and sweep.verdicts.
     """
     from anc_cli.report.document import build_report  # matplotlib: 0.5 s, only when needed
+    from anc_cli.report.sweep import is_sweep
+    from anc_cli.report.sweep_document import build_sweep_report
 
-    made = build_report(folder, out if out is not None else folder / "report")
+    out = out if out is not None else folder / "report"
+    sweep = folder.is_dir() and is_sweep(folder)
+    made = build_sweep_report(folder, out) if sweep else build_report(folder, out)
     if as_json:
         typer.echo(json.dumps(made.summary(), sort_keys=True))
     elif not quiet:
-        render_report(made.summary())
+        (render_sweep_report if sweep else render_report)(made.summary())
 
 
 @app.command(epilog="Examples: anc info artefacts/timing.h5 ; anc info traces/low.h5 --json")

@@ -102,6 +102,20 @@ def render_report(summary: dict[str, Any]) -> None:
                  f"{len(summary['figures'])} figures")
 
 
+def render_sweep_report(summary: dict[str, Any]) -> None:
+    """A sweep's verdicts across seeds as a table, then where the report went."""
+    from anc_cli.report.sweep_document import VERDICT_HEAD, verdict_rows
+
+    table = Table(title="the paper's findings across seeds", title_justify="left")
+    for column in VERDICT_HEAD:
+        table.add_column(column, overflow="fold")
+    for row in verdict_rows(summary["sweep"]):
+        table.add_row(*row)
+    stdout.print(table)
+    stdout.print(f"report: {summary['out']}/index.html and report.md "
+                 f"({len(summary['sweep']['groups'])} groups)")
+
+
 class StageProgress:
     """Progress of named stages, as ``progress(stage, done, total)``; ``finish(stage)`` fills
     a stage's bar (a net that converged before its iteration budget)."""
