@@ -32,10 +32,15 @@ MAY_IMPORT = {
     "view": {"leaves", "sim"},
     "stages": {"leaves", "sim", "brain", "evolve", "store", "view"},
     "report": {"leaves", "brain", "store", "stages"},
-    "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report"},
+    "envs": {"leaves", "sim", "store", "view"},
+    "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report", "envs"},
 }
+# the package's root registers the Gymnasium env (anc_cli.envs' __init__ imports no module of
+# anc), so that gym.make("anc/CoconutDance-v0") works once anc_cli is imported
+ROOT_MAY_IMPORT = {"anc_cli.envs"}
 ONLY_IN = {"pymunk": "sim", "typer": "cli", "rich": "cli", "click": "cli", "h5py": "store",
-           "matplotlib": "report", "PIL": "view", "distributed": "evolve", "dask": "evolve"}
+           "matplotlib": "report", "PIL": "view", "distributed": "evolve", "dask": "evolve",
+           "gymnasium": "envs"}
 MAX_LINES = 400
 
 
@@ -85,7 +90,8 @@ def test_imports_only_go_down():
               f"{target} ({layer(target)})"
               for name, path in MODULES.items() for target, line in imports(path)
               if target.split(".")[0] == "anc_cli"
-              and layer(target) not in MAY_IMPORT[layer(name)] | {layer(name)}]
+              and layer(target) not in MAY_IMPORT[layer(name)] | {layer(name)}
+              and not (name == "anc_cli" and target in ROOT_MAY_IMPORT)]
     assert upward == []
 
 

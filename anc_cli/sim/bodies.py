@@ -68,6 +68,12 @@ class Chain:
         return np.array([-self.facing * (b.angle - a.angle)
                          for a, b in zip(lower, self.segments, strict=True)])
 
+    def joint_velocities(self) -> np.ndarray:
+        """Measured relative joint angular velocities, rad/s, shape (n,), as the angles."""
+        lower = [self.base, *self.segments[:-1]]
+        return np.array([-self.facing * (b.angular_velocity - a.angular_velocity)
+                         for a, b in zip(lower, self.segments, strict=True)])
+
     def joint_separation(self) -> float:
         """Largest distance between the two anchors of any pivot, m."""
         return max((p.a.local_to_world(p.anchor_a) - p.b.local_to_world(p.anchor_b)).length

@@ -208,6 +208,10 @@ class World:
         """Measured robot joint angles, rad, shape (n_joints,), positive toward the wall."""
         return self.robot.joint_angles()
 
+    def joint_velocities(self) -> np.ndarray:
+        """Measured robot joint angular velocities, rad/s, shape (n_joints,)."""
+        return self.robot.joint_velocities()
+
     def joint_separation(self) -> float:
         """Largest pivot anchor mismatch over both chains, m."""
         return max(self.robot.joint_separation(), self.wall.joint_separation())
