@@ -13,6 +13,7 @@ import inspect
 import json
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -20,8 +21,10 @@ from typer.core import TyperGroup
 
 from anc_cli import __version__
 from anc_cli.cli.render import render_summary
+from anc_cli.config import WorldConfig
 from anc_cli.evolve.driver import ClusterError
 from anc_cli.store.format import ArtefactError
+from anc_cli.store.world import WorldError, world_from
 
 INTERRUPTED = 130
 
@@ -50,7 +53,7 @@ class AncGroup(TyperGroup):
             if type(err).__name__ == "NoArgsIsHelpError":  # help was printed when it was made
                 return 0  # (typer's own test, by name: the class is not public)
             return _fail(f"{_command_name(err)}{err.format_message()}")
-        except (ArtefactError, CliError) as err:
+        except (ArtefactError, CliError, WorldError) as err:
             return _fail(str(err))
         except ClusterError as err:  # a cluster unreachable or lost: a failed run
             return _fail(str(err), 1)
@@ -87,6 +90,17 @@ app = typer.Typer(
 JsonOption = Annotated[bool, typer.Option("--json", help="Print one JSON object to stdout.")]
 QuietOption = Annotated[bool, typer.Option("--quiet", "-q", help="No progress, no summary.")]
 SeedOption = Annotated[int, typer.Option("--seed", min=0, help="Seed of every random draw.")]
+WorldOption = Annotated[Path | None, typer.Option(
+    "--world", help="A TOML file of world settings (any WorldConfig field: n_joints, masses, "
+    "friction, sensor_range, ...); default: the shipped world.")]
+SetOption = Annotated[list[str] | None, typer.Option(
+    "--set", help="A world setting over --world, KEY=VALUE (n_joints=12); give it again for "
+    "more.")]
+
+
+def world_of(world: Path | None, settings: list[str] | None) -> WorldConfig:
+    """The world ``--world`` and ``--set`` describe (WorldError, one line, if impossible)."""
+    return world_from(world, settings or [])
 
 
 def _version(value: bool) -> None:

@@ -15,8 +15,11 @@ from anc_cli.cli.app import (
     JsonOption,
     QuietOption,
     SeedOption,
+    SetOption,
+    WorldOption,
     app,
     report_result,
+    world_of,
 )
 from anc_cli.cli.partners import replay_set
 from anc_cli.cli.render import (
@@ -27,7 +30,7 @@ from anc_cli.cli.render import (
     stage_progress,
 )
 from anc_cli.cli.screen import play_trajectory, record_live
-from anc_cli.config import WorldConfig
+from anc_cli.config import WorldConfig, from_dict
 from anc_cli.sim.baselines import BASELINES
 from anc_cli.sim.bots import BOTS, SPREADS, record_bot
 from anc_cli.stages.partners import trace_set
@@ -38,6 +41,7 @@ from anc_cli.store.format import check_inputs, describe, read_artefact
 from anc_cli.store.trace import write_trace
 from anc_cli.store.trajectory import write_trajectory
 from anc_cli.store.weights import summary_of, write_weights
+from anc_cli.store.world import differences, differences_between
 from anc_cli.view.gif import write_gif
 from anc_cli.view.keys import HeldKeys
 from anc_cli.view.scene import trajectory_scenes, view_box
@@ -52,6 +56,8 @@ def pretrain(
     seed: SeedOption = 0,
     out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder for <net>.h5.")]
     = Path("artefacts"),
+    world: WorldOption = None,
+    settings: SetOption = None,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
@@ -63,7 +69,7 @@ def pretrain(
     if net not in (*NETS, "all"):
         raise CliError(f"NET must be one of {', '.join(NETS)} or all, got '{net}'")
     names = NETS if net == "all" else (net,)
-    cfg = WorldConfig()
+    cfg = world_of(world, settings)
     results, failed = {}, []
     with stage_progress(quiet) as progress:
         for name in names:
@@ -107,10 +113,13 @@ def record(
         "autorepeat, s.")]
     = HeldKeys.repeat_gap,
     seed: SeedOption = 0,
+    world: WorldOption = None,
+    settings: SetOption = None,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
-    """Record a human (or scripted bot) trace -> traces/<name>.h5.
+    """Record a human (or scripted bot) trace -> traces/<name>.h5 (in the --world given: the
+    trace carries it, and every later stage plays it there).
 
     Without --bot you play in the terminal, in real time: left/right (or a/d) move your wall
     toward or away from the robot, up/down (w/s) roll its bulge, space releases the ball, p
@@ -124,7 +133,8 @@ def record(
             raise CliError(f"--bot must be one of {', '.join(BOTS)}, got '{bot}'")
         if habits not in SPREADS:
             raise CliError(f"--habits must be one of {', '.join(SPREADS)}, got '{habits}'")
-        trace, result = record_bot(bot, WorldConfig(), seed, seconds, spread=habits)
+        trace, result = record_bot(bot, world_of(world, settings), seed, seconds,
+                                   spread=habits)
         write_trace(out, trace, seed)
         summary = {"out": str(out), "producer": trace.producer, "ticks": trace.ticks,
                    "release_tick": trace.release_tick, "bot_game": result.summary()}
@@ -136,7 +146,11 @@ def record(
         raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{baseline}'")
     if not sys.stdin.isatty():
         raise CliError("interactive recording needs a terminal on stdin (or use --bot low|high)")
-    robot, cfg, name = player_robot(controller, baseline or "straight")
+    asked = world_of(world, settings)
+    robot, cfg, name = player_robot(controller, baseline or "straight", asked)
+    if cfg != asked and (world is not None or settings):
+        raise CliError(f"{controller} was evolved in another world than --world/--set "
+                       f"(it plays in its own)")
     game, ended_by = record_live(robot, cfg, seconds, HeldKeys(tap_hold, repeat_hold))
     if not game.actions:
         raise CliError("nothing was played: no trace written")
@@ -182,6 +196,10 @@ def replay(
     = None,
     gif_fps: Annotated[int, typer.Option("--gif-fps", min=1, max=60,
                                          help="Frames per second of the GIF.")] = 20,
+    world: Annotated[Path | None, typer.Option(
+        "--world", help="Insist on this world (a TOML file, as record's): a trace recorded "
+        "in another is refused (a trace plays only in its own world).")] = None,
+    settings: SetOption = None,
     draws: Annotated[int, typer.Option(
         "--draws", min=0, help="Also play the evolved robot on this many fresh noise draws "
         "(summary: fresh_wins, fresh_mean_rise_m, fresh_mean_wave_activity): learnt, or one "
@@ -221,6 +239,10 @@ def replay(
             played = replay_evolved(artefact, trace_path, weights_dir, accepted,
                                     with_ball=not no_ball, draws=draws,
                                     on_draw=lambda k: progress("fresh noise", k, draws))
+    if (world is not None or settings) and played.trace.world != world_of(world, settings):
+        differ = differences_between(played.trace.world, world_of(world, settings))
+        raise CliError(f"the trace was recorded in another world than --world/--set "
+                       f"(it differs in {', '.join(differ)})")
     if out is not None:
         write_trajectory(out, played.recorder.arrays(), played.result, played.trace, played.name,
                          seed=played.seed, inputs=played.inputs, extra_config=played.config,
@@ -274,11 +296,15 @@ def info(
     file: Annotated[Path, typer.Argument(help="An anc artefact (.h5).")],
     as_json: JsonOption = False,
 ) -> None:
-    """Say what an artefact is: kind, schema, provenance, config, datasets, headline figures."""
+    """Say what an artefact is: kind, schema, provenance, config, datasets, headline figures,
+    and how its world differs from the shipped one."""
     artefact = read_artefact(file)
     description = describe(artefact)
     description["inputs"] = [dict(ref.to_dict(), status=status)
                              for ref, status in check_inputs(artefact)]
+    world = artefact.config.get("world", artefact.config if artefact.kind == "trace" else None)
+    if isinstance(world, dict):
+        description["world_differences"] = differences(from_dict(WorldConfig, world))
     if as_json:
         typer.echo(json.dumps(description, indent=2, sort_keys=True))
     else:

@@ -17,7 +17,9 @@ its ``anc replay`` game, to the bit.
 
 ``trace`` is a trace file, a folder of traces (a set: each ``reset`` picks a partner from the
 env's ``np_random``) or a bot kind, ``"low"`` or ``"high"`` (each ``reset`` records a fresh bot
-of that kind, its seed drawn from ``np_random``, for ``bot_seconds``). ``render_mode``:
+of that kind, its seed drawn from ``np_random``, for ``bot_seconds``, in ``world``: a
+WorldConfig or a TOML file as ``anc``'s ``--world`` reads; a trace plays in its own world).
+``render_mode``:
 ``"rgb_array"`` (the GIF's frame drawer, an (H, W, 3) uint8 array) or ``"ansi"`` (the Braille
 picture of ``anc replay --view``, as text).
 """
@@ -38,6 +40,7 @@ from anc_cli.sim.game import EpisodeResult
 from anc_cli.sim.trace import Trace, TracePlayer
 from anc_cli.sim.world import World
 from anc_cli.store.trace import read_trace
+from anc_cli.store.world import world_from
 from anc_cli.view.canvas import draw_scene, plain_text
 from anc_cli.view.gif import draw_frame
 from anc_cli.view.scene import view_box, world_scene
@@ -64,13 +67,19 @@ class CoconutDanceEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array", "ansi"], "render_fps": 60}
 
     def __init__(self, trace: str | Path = "low", render_mode: str | None = None,
-                 world: WorldConfig | None = None, bot_seconds: float = 20.0) -> None:
+                 world: WorldConfig | str | Path | None = None,
+                 bot_seconds: float = 20.0) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r}: give one of "
                              f"{self.metadata['render_modes']} or None")
         self.render_mode = render_mode
         self._bot = str(trace) if str(trace) in BOTS else None
         self._traces = [] if self._bot else _traces_of(Path(trace))
+        if isinstance(world, str | Path):
+            world = world_from(Path(world))  # a TOML file, as anc's --world
+        if world is not None and self._traces and self._traces[0].world != world:
+            raise ValueError(f"trace {trace}: recorded in another world than the one given "
+                             f"(a trace plays only in its own)")
         self.world_config = world or (self._traces[0].world if self._traces else WorldConfig())
         self.bot_seconds = bot_seconds
         n = self.world_config.n_joints

@@ -63,12 +63,13 @@ class GameEnd:
     ball: tuple[float, float]  # ball centre, m
 
 
-def player_robot(artefact: Path | None,
-                 baseline: str = "straight") -> tuple[Controller, WorldConfig, str]:
+def player_robot(artefact: Path | None, baseline: str = "straight",
+                 world: WorldConfig | None = None) -> tuple[Controller, WorldConfig, str]:
     """The robot to play beside: the best of an evolution run with that evaluation's noise
-    (as ``anc replay ARTEFACT`` runs it), else a baseline. Returns it, its world and a name."""
+    (as ``anc replay ARTEFACT`` runs it, in its own world), else a baseline in ``world``
+    (default: the shipped world). Returns it, its world and a name."""
     if artefact is None:
-        cfg = WorldConfig()
+        cfg = world or WorldConfig()
         return make_baseline(baseline, cfg), cfg, baseline
     chosen = evolved_robot(artefact)
     return chosen.controller(), chosen.problem.trace.world, f"anc:{artefact}"
