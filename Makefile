@@ -34,7 +34,7 @@ CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
-.PHONY: install test test-long all bench clean traces golden paper partners sweep
+.PHONY: install test test-long all bench clean traces golden paper partners sweep compare
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
@@ -133,6 +133,17 @@ sweep: install $(NETS)
 		--weights-dir $(ART) $(if $(PAPER_RULES_$(t)),$(PAPER_RULES_$(t)),$(BUDGET_$(t))) \
 		--held-out traces/$(t)/held-out $(SWEEP_ON) --out-dir $(SWEEP)/paper-rules/$(t) &&) true
 	$(ANC) report $(SWEEP) --out $(SWEEP)/report
+
+# the optimisers compared on the low experiment over the sweep's seeds: the paper's (1+1)
+# climber, (1+4), and CMA-ES (pycma's default population, 19), each with make all's scoring
+# and budget; then the statistics, with each pair's tests (README, "CMA-ES")
+compare: install $(NETS)
+	$(foreach s,hill:--children=1 hill-children-4:--children=4 cma:--strategy=cma,\
+		$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/low.h5 --weights-dir $(ART) \
+		$(BUDGET_low) $(CLIMBER) $(subst =, ,$(word 2,$(subst :, ,$(s)))) \
+		--held-out traces/low/held-out $(SWEEP_ON) \
+		--out-dir $(SWEEP)/strategies/$(word 1,$(subst :, ,$(s))) &&) true
+	$(ANC) report $(SWEEP)/strategies --out $(SWEEP)/strategies/report
 
 # the golden weights the tests compare against (remake only on purpose, and say why)
 golden: install

@@ -19,6 +19,7 @@ run ``noise``          (3, i)                      the neuron noise of evaluatio
                        (3, i, k)                   ... in its game with partner k >= 1
 run ``fresh``          (4, d)                      fresh noise draw d of ``anc replay --draws``
                        (4, d, k)                   ... with partner k >= 1
+run ``cma``            (5, g)                      generation g's samples (``--strategy cma``)
 bot                    none: ``default_rng(seed)``  a scripted human's habits (``--bot``)
 report ``bootstrap``   (100,), seed 0              the bootstrap CIs of ``anc report`` on a sweep
 =====================  ==========================  ==========================================
@@ -34,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 PRETRAIN_STREAMS = {"timing": 1, "wave": 2, "position": 3, "presence": 4, "contacts": 5}
-RUN_STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4}
+RUN_STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4, "cma": 5}
 REPORT_STREAMS = {"bootstrap": 100}  # far from the pretraining keys: never one of theirs
 
 

@@ -40,7 +40,7 @@ MAY_IMPORT = {
 ROOT_MAY_IMPORT = {"anc_cli.envs"}
 ONLY_IN = {"pymunk": "sim", "typer": "cli", "rich": "cli", "click": "cli", "h5py": "store",
            "matplotlib": "report", "PIL": "view", "distributed": "evolve", "dask": "evolve",
-           "gymnasium": "envs"}
+           "gymnasium": "envs", "cma": "evolve"}
 MAX_LINES = 400
 
 

@@ -126,6 +126,14 @@ def test_a_sweep_on_a_cluster_is_the_same_runs(runner, short_trace, serial_runs,
     assert json.loads(result.stdout)["scheduler"] == str(cluster.scheduler_file)
     for seed, serial in serial_runs.items():
         assert same_run(serial, out / f"seed-{seed}.h5")
+        summary = read_artefact(out / f"seed-{seed}.h5").summary
+        assert summary["scheduler"] == str(cluster.scheduler_file)  # its games went there
+
+
+def test_a_local_sweep_plays_each_run_in_one_process(runner, short_trace, tmp_path):
+    result = runner.invoke(app, sweep_args(short_trace, tmp_path, "0", "--workers", "2"))
+    assert result.exit_code == 0, result.output
+    assert read_artefact(tmp_path / "seed-0.h5").summary["workers"] == 1
 
 
 @pytest.mark.parametrize(("extra", "said"), [
@@ -212,3 +220,20 @@ def test_a_sweep_run_without_its_replay_is_one_line(runner, experiments_sweep, t
     line = one_error_line(runner.invoke(app, ["report", str(broken), "--out",
                                               str(tmp_path / "out")]))
     assert "seed-1.h5" in line and "no replay" in line
+
+
+def test_settings_side_by_side_are_compared_measure_by_measure(runner, short_trace,
+                                                               tmp_path):
+    base = ["--draws", "1", "--quiet", "--trace", str(short_trace), "--weights-dir",
+            str(GOLDEN), "--evaluations", "6", "--workers", "2", "--seeds", "0-2"]
+    for name, extra in (("hill", []), ("cma", ["--strategy", "cma", "--population", "3"])):
+        result = runner.invoke(app, ["sweep", *base, "--out-dir", str(tmp_path / name), *extra])
+        assert result.exit_code == 0, result.output
+    report = runner.invoke(app, ["report", str(tmp_path), "--out", str(tmp_path / "r"),
+                                 "--json"])
+    assert report.exit_code == 0, report.output
+    sweep = json.loads(report.stdout)["sweep"]
+    assert sweep["groups"]["cma"]["strategy"] == "cma" and sweep["verdicts"] == []
+    fitness = next(c for c in sweep["comparisons"] if c["measure"] == "best_fitness")
+    assert sorted(fitness["groups"]) == ["cma", "hill"] and 0.0 <= fitness["p_value"] <= 1.0
+    assert "Settings compared" in (tmp_path / "r" / "report.md").read_text()

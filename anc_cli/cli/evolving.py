@@ -24,7 +24,8 @@ from anc_cli.stages.partners import trace_set
              "--accepted 5000 --workers 2 --resume --out artefacts/evolved-high.h5 (SPEC's 192 "
              "genes, the paper's rule) ; anc evolve --trace traces/low/train --evaluations 400 "
              "--out artefacts/evolved-low-partners.h5 (every trace of a folder, each mutant "
-             "plays them all)")
+             "plays them all) ; anc evolve --trace traces/low.h5 --strategy cma --evaluations "
+             "800 --out artefacts/cma-low.h5 (CMA-ES)")
 def evolve(
     ctx: typer.Context,
     trace: Annotated[list[Path], typer.Option(
@@ -92,6 +93,17 @@ def evolve(
         "--latch-weight", help="The 5-flop's own wave state into its wave neuron, with this "
         "weight: a wave once started keeps on while the ball is there (0: SPEC's wiring).")]
     = 0.0,
+    strategy: Annotated[str, typer.Option(
+        "--strategy", help="hill: the paper's mutation-selection climber; cma: CMA-ES "
+        "(pycma), through the same evaluators, artefact and replay.")]
+    = EvolveConfig.strategy,
+    population: Annotated[int, typer.Option(
+        "--population", min=0, help="With --strategy cma: samples a generation (0: pycma's "
+        "default, 4 + 3 ln(genes), 19 for 193 genes).")]
+    = EvolveConfig.population,
+    sigma0: Annotated[float, typer.Option(
+        "--sigma0", help="With --strategy cma: the initial step size, in the genes' units.")]
+    = EvolveConfig.sigma0,
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="Play the games on this Dask cluster: a scheduler's address "
         "(tcp://host:8786) or its scheduler file. Default: --workers local processes.")]
@@ -138,7 +150,8 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
 
 
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
-                  "win_height", "effort_cost", "pool_score")  # the EvolveConfig fields set
+                  "win_height", "effort_cost", "pool_score", "strategy", "population",
+                  "sigma0")  # the EvolveConfig fields the options set
 
 
 def _evolve_config(command: str, **settings: Any) -> EvolveConfig:

@@ -24,7 +24,7 @@ replayed exactly from its index.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -74,6 +74,8 @@ class ClimbState:
     history_wave_activity: list[float] = field(default_factory=list)
     history_games: list[list[tuple[str, float]]] = field(default_factory=list)  # per partner:
     # each game's outcome and score (one game against one trace)
+    scores: list[float] = field(default_factory=list)  # every evaluation's score, index 1 on
+    # (kept by the strategies that resume by being told their history again: cma)
 
     @classmethod
     def start(cls, initial: np.ndarray, first: Evaluation, cfg: EvolveConfig) -> ClimbState:
@@ -103,6 +105,19 @@ class Candidate:
     noise: int  # the noise stream it runs with
     parent: bool = False
     version: int = 0  # the parent it was asked from: the run's count of accepted mutations
+
+
+class Strategy(Protocol):
+    """What the run loop drives: ask a generation of candidates, tell it their results (True
+    when the parent changed). :class:`HillClimber` and :class:`anc_cli.evolve.cmaes.CMAStrategy`
+    are one."""
+
+    cfg: EvolveConfig
+    state: ClimbState
+
+    def ask(self, ahead: int = 0) -> list[Candidate]: ...
+
+    def tell(self, candidates: list[Candidate], results: list[Evaluation]) -> bool: ...
 
 
 class HillClimber:

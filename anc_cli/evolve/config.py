@@ -16,7 +16,8 @@ from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
 WIN_HEIGHTS = ("ball", "exit")
-POOL_SCORES = ("mean", "min", "q25")  # how the games against several partners score together
+POOL_SCORES = ("mean", "min", "q25")
+STRATEGIES = ("hill", "cma")  # how the games against several partners score together
 
 
 @dataclass(frozen=True)
@@ -37,6 +38,10 @@ class EvolveConfig:
     effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
     pool_score: str = "mean"  # against several traces: the "mean" of the games' scores, the
     # worst ("min") or the lower quartile ("q25")
+    strategy: str = "hill"  # "hill": the paper's mutation-selection climber; "cma": CMA-ES
+    # (pycma, anc_cli.evolve.cmaes)
+    population: int = 0  # cma's population size (0: pycma's default, 4 + 3 ln(genes))
+    sigma0: float = 0.1  # cma's initial step size, in the genes' units (weights)
 
     def __post_init__(self) -> None:
         if self.selection not in SELECTIONS:
@@ -53,6 +58,16 @@ class EvolveConfig:
             raise ValueError(f"win_height must be one of {WIN_HEIGHTS}, got {self.win_height!r}")
         if self.pool_score not in POOL_SCORES:
             raise ValueError(f"pool_score must be one of {POOL_SCORES}, got {self.pool_score!r}")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
+        if self.strategy == "cma" and (self.compare != "stored" or self.children != 1):
+            raise ValueError("cma keeps its own population (--population): it takes neither "
+                             "--compare mean nor --children")
+        if self.population < 0 or self.population == 1:
+            raise ValueError(f"population must be 0 (the default) or at least 2, got "
+                             f"{self.population}")
+        if self.sigma0 <= 0.0:
+            raise ValueError(f"sigma0 must be positive, got {self.sigma0}")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:

@@ -22,7 +22,7 @@ from collections import deque
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 
-from anc_cli.evolve.climber import Candidate, ClimbState, HillClimber, StopRule
+from anc_cli.evolve.climber import Candidate, ClimbState, StopRule, Strategy
 from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled
 
 
@@ -171,7 +171,7 @@ Checkpoint = Callable[[ClimbState, float, bool], None]
 """Called as checkpoint(state, elapsed_s, done) between generations."""
 
 
-def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
+def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
         elapsed_s: float = 0.0, checkpoint: Checkpoint | None = None,
         checkpoint_every_s: float = 5.0,
         on_generation: Callable[[ClimbState, float], None] | None = None) -> list[str]:
@@ -182,6 +182,8 @@ def run(climber: HillClimber, evaluator: Evaluator, stop: StopRule, *,
     replays_parent = climber.cfg.replays_parent
     ahead = depth(evaluator.workers,
                   (climber.cfg.children + replays_parent) * evaluator.problem.partners)
+    if not getattr(climber, "lookahead", True):  # (cma) each generation needs the last's scores
+        ahead = 1
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
     evaluator.supersede(climber.state.accepted)  # a resumed run starts at its own parent
     try:
@@ -220,7 +222,7 @@ def _drop(flight: deque[Running]) -> None:
         flight.popleft().cancel()
 
 
-def _generations_left(climber: HillClimber, stop: StopRule) -> int:
+def _generations_left(climber: Strategy, stop: StopRule) -> int:
     """No more generations than an evaluations budget leaves (so runs stop at the same place);
     at least one."""
     if stop.evaluations is None:

@@ -10,7 +10,8 @@ compare the two experiments: groups side by side in one folder whose runs were e
 one-sided Mann-Whitney U test (high below low) with the Vargha-Delaney A12 effect size (the
 chance that a low run's value exceeds a high run's, ties half; 0.5 is no effect), and the share
 of seeds for which the one-seed finding holds (paired by seed); the low robot's wins by a
-one-sided binomial test against a coin.
+one-sided binomial test against a coin. Groups of one trace side by side (settings, or
+optimisers, set against each other) are compared measure by measure (:func:`comparisons`).
 """
 
 from __future__ import annotations
@@ -196,9 +197,37 @@ def _wins(low: Group, high: Group) -> Verdict:
                    int(won.size), float(won.mean()), p < ALPHA)
 
 
+COMPARED = ("first_win_evaluation", "best_fitness", "held_out_win_rate")
+
+
+def comparisons(found: list[Group]) -> list[dict[str, Any]]:
+    """Settings set against each other: each pair of groups of one trace side by side in one
+    folder (``hill``, ``hill-children-4`` and ``cma`` of ``make compare``), on each measure of
+    :data:`COMPARED` both have: a two-sided Mann-Whitney U test and A12 (the chance that the
+    first group's value exceeds the second's)."""
+    rows = []
+    for k, first in enumerate(found):
+        for second in found[k + 1:]:
+            if first.trace != second.trace or first.parent != second.parent:
+                continue
+            for measure in COMPARED:
+                a, b = first.measure(measure), second.measure(measure)
+                if a.size < 2 or b.size < 2:
+                    continue
+                p = float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
+                rows.append({"groups": [first.name, second.name], "measure": measure,
+                             "medians": [float(np.median(a)), float(np.median(b))],
+                             "p_value": p, "a12": a12(a, b), "differ": p < ALPHA})
+    return rows
+
+
 def statistics(found: list[Group]) -> dict[str, Any]:
-    """Every group's measures described, and the verdicts: the report's ``--json``."""
+    """Every group's measures described, the verdicts and the comparisons: the report's
+    ``--json``."""
     return {"groups": {g.name: {"trace": g.trace, "seeds": g.seeds,
+                                "strategy": (g.config.get("evolve") or {}).get("strategy",
+                                                                               "hill"),
                                 **{m: describe(g.measure(m)) for m in MEASURES}}
                        for g in found},
-            "verdicts": [vars(v) | {"groups": list(v.groups)} for v in verdicts(found)]}
+            "verdicts": [vars(v) | {"groups": list(v.groups)} for v in verdicts(found)],
+            "comparisons": comparisons(found)}

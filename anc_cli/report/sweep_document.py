@@ -95,6 +95,14 @@ def verdict_rows(stats: dict[str, Any]) -> list[list[str]]:
              verdict(v["holds"])] for v in stats["verdicts"]]
 
 
+def comparison_rows(stats: dict[str, Any]) -> list[list[str]]:
+    """groups, measure, medians, p, A12, whether they differ: a row each."""
+    return [[" vs ".join(c["groups"]), MEASURES[c["measure"]], _number(c["medians"]),
+             _number(c["p_value"]), _number(c["a12"]), "differ" if c["differ"] else "alike"]
+            for c in stats["comparisons"]]
+
+
+COMPARISON_HEAD = ["groups", "measure", "medians", "p (Mann-Whitney U)", "A12", "at 5 %"]
 MEASURE_HEAD = ["group", "measure", "n", "median", "IQR", "95 % CI of the median"]
 VERDICT_HEAD = ["finding", "high vs low", "test", "p", "A12", "seeds it holds for", "verdict"]
 
@@ -106,6 +114,10 @@ def markdown(made: SweepReport) -> str:
     lines += _md_table(VERDICT_HEAD, verdict_rows(made.stats)) or ["No pair of experiments "
                                                                    "(high and low runs of one "
                                                                    "setting) to compare.", ""]
+    comparisons = comparison_rows(made.stats)
+    if comparisons:
+        lines += ["## Settings compared (groups of one trace side by side)", "",
+                  *_md_table(COMPARISON_HEAD, comparisons)]
     lines += ["## Each group's measures", "", *_md_table(MEASURE_HEAD, measure_rows(made.stats)),
               "## Figures", "", f"![measures]({made.figures['measures']})", ""]
     return "\n".join(lines)
@@ -138,6 +150,7 @@ img {{ max-width: 100%; }}
 <h1>anc report: a sweep</h1>
 <p>Runs from <code>{e(str(made.folder))}</code>: {len(made.stats['groups'])} groups of seeds.</p>
 <h2>The paper's findings across seeds</h2>{table(VERDICT_HEAD, verdict_rows(made.stats))}
+<h2>Settings compared</h2>{table(COMPARISON_HEAD, comparison_rows(made.stats))}
 <h2>Each group's measures</h2>{table(MEASURE_HEAD, measure_rows(made.stats))}
 <h2>Figures</h2><figure><img src='{e(made.figures['measures'])}' alt='measures'></figure>
 </body></html>

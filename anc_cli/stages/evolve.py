@@ -20,7 +20,7 @@ import numpy as np
 from anc_cli.brain.genome import GeneLayout, initial_chromosome
 from anc_cli.builds import mismatches
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
+from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule, Strategy
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import Evaluator, run
 from anc_cli.evolve.fitness import Problem, evaluate
@@ -125,11 +125,25 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
                         summary=summary)
 
     with _evaluator(problem, request, client, cluster_workers, warnings) as evaluator:
-        climber = HillClimber(request.evolve, state, request.seed, request.evolve.widths(layout))
+        climber = _strategy(request, state, initial, layout)
         run(climber, evaluator, request.stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
     return dict(summary)
+
+
+def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
+              layout: GeneLayout) -> Strategy:
+    """The paper's hill climber, or CMA-ES (rebuilt from the stored scores on a resume)."""
+    cfg = request.evolve
+    if cfg.strategy == "cma":
+        from anc_cli.evolve.cmaes import CMAStrategy  # pycma: only for the runs that use it
+
+        try:
+            return CMAStrategy(cfg, state, request.seed, initial)
+        except ValueError as err:
+            raise ArtefactError(request.out, f"cannot be resumed: {err}") from None
+    return HillClimber(cfg, state, request.seed, cfg.widths(layout))
 
 
 @contextmanager
@@ -182,6 +196,7 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "workers": request.workers if request.scheduler is None else None,
         "scheduler": request.scheduler,
         "children": request.evolve.children,
+        "strategy": request.evolve.strategy,
         "stopped": reasons,
         "trace": str(request.traces[0]),
         "traces": [str(path) for path in request.traces],

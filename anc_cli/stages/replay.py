@@ -218,6 +218,9 @@ def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, 
     state = record.state
     if accepted is None:
         return state.parent, state.parent_index, state.parent_fitness
+    if record.evolve.strategy != "hill":
+        raise ArtefactError(record.path, f"is a {record.evolve.strategy} run, which keeps its "
+                                         f"best only: --accepted is for the hill climber's")
     if not 0 <= accepted < len(state.history_evaluation):
         raise ArtefactError(record.path, f"has accepted chromosomes 0 .. "
                                          f"{len(state.history_evaluation) - 1}, not {accepted}")

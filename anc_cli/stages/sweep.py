@@ -222,6 +222,7 @@ def run_sweep(runs: list[SweepRun], held_out: list[Path], draws: int, workers: i
     in this thread, as runs go on and end. KeyboardInterrupt once the runs under way have
     stopped at their last checkpoints."""
     held = trace_set(held_out) if held_out else ()
+    runs = [_placed(run, scheduler) for run in runs]
     statuses = {run.out: status(run, held) for run in runs}
     todo = [run for run in runs if statuses[run.out] != "finished"]
     results: dict[Path, dict[str, Any]] = {}
@@ -242,6 +243,13 @@ def run_sweep(runs: list[SweepRun], held_out: list[Path], draws: int, workers: i
     return {"runs": len(runs), "finished_now": len(todo), "skipped": len(runs) - len(todo),
             "results": [dict(results[run.out], status=statuses[run.out]) for run in runs],
             "workers": None if scheduler else workers, "scheduler": scheduler}
+
+
+def _placed(run: SweepRun, scheduler: str | None) -> SweepRun:
+    """The run as the sweep plays it: locally one process a run (``workers=1``: its games in
+    that process), or its games on the cluster."""
+    return dataclasses.replace(run, request=dataclasses.replace(run.request, workers=1,
+                                                                scheduler=scheduler))
 
 
 class _Runner:

@@ -8,7 +8,8 @@ selection compared (the rise, m, by default); ``history/outcome`` (A,) won, lost
 kept); ``history/game_outcome`` and ``history/game_score`` (A, P) each of its games against the
 run's P partners (the traces, in ``inputs`` order; made from the outcome and score in runs made
 before them, which had one partner);
-``genome/names`` (192,) each gene's name. ``config`` holds the climber, controller and world
+``genome/names`` (192,) each gene's name; with ``--strategy cma``, ``history/all_scores`` (E,)
+every evaluation's score, in index order. ``config`` holds the climber, controller and world
 configs and the gene layout (its blocks and their shapes: the one record of the chromosome's
 shape, read back from here, never rebuilt from defaults); ``meta`` the counts, the best's
 evaluation index (which names its noise stream), the time spent and whether the run is done;
@@ -93,6 +94,8 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
                                        dtype=float),
         "genome/names": np.array(layout.names(), dtype=str),
     }
+    if state.scores:  # (cma) every evaluation's score: what a resume tells the strategy again
+        datasets["history/all_scores"] = np.array(state.scores, dtype=float)
     config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
               "world": world.to_dict(), "layout": layout.to_dict()}
     meta = {"evaluations": state.evaluations, "accepted": state.accepted,
@@ -158,6 +161,8 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
         )
         state.history_games = _history_games(artefact, state.history_outcome,
                                              state.history_score)
+        if "history/all_scores" in artefact:
+            state.scores = [float(v) for v in artefact["history/all_scores"]]
         elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
         layout = GeneLayout.from_dict(artefact.config["layout"])
     except (KeyError, TypeError, ValueError) as err:
