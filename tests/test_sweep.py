@@ -237,3 +237,20 @@ def test_settings_side_by_side_are_compared_measure_by_measure(runner, short_tra
     fitness = next(c for c in sweep["comparisons"] if c["measure"] == "best_fitness")
     assert sorted(fitness["groups"]) == ["cma", "hill"] and 0.0 <= fitness["p_value"] <= 1.0
     assert "Settings compared" in (tmp_path / "r" / "report.md").read_text()
+
+
+def test_a_run_of_another_experiment_in_the_folder_is_one_line(runner, short_trace, tmp_path):
+    """A bad artefact found in a run's own process reaches the sweep whole: one line, exit 2."""
+    from anc_cli.store.format import write_artefact
+
+    stranger = tmp_path / "seed-0.h5"
+    result = runner.invoke(app, evolve_args(short_trace, stranger, "--evaluations", "2",
+                                            "--seed", "5", "--workers", "1"))
+    assert result.exit_code == 0, result.output
+    artefact = read_artefact(stranger)
+    write_artefact(stranger, "evolution", artefact.datasets, config=artefact.config,
+                   seed=artefact.seed, inputs=artefact.inputs,
+                   meta=dict(artefact.meta, done=False), summary=artefact.summary)
+    line = one_error_line(runner.invoke(app, sweep_args(short_trace, tmp_path, "0",
+                                                        "--workers", "2")))
+    assert "seed-0.h5" in line and "--seed 5" in line

@@ -16,8 +16,7 @@ kind, a newer schema, a missing dataset, non-finite values -- raises :class:`Art
 whose text is one line naming the file and the problem.
 
 Writes are atomic: the file is written under a temporary name beside the target and renamed over
-it only once complete, so an interrupted write never leaves a half-written artefact under the real
-name and never destroys the previous one.
+it once complete: an interrupted write never leaves a half-written artefact, nor loses the last.
 """
 
 from __future__ import annotations
@@ -49,6 +48,9 @@ class ArtefactError(Exception):
         self.problem = " ".join(str(problem).split())
         super().__init__(f"{self.path}: {self.problem}")
 
+    def __reduce__(self):  # raised in a worker process, it reaches the parent whole
+        return type(self), (self.path, self.problem)
+
 
 @dataclass(frozen=True)
 class KindSpec:
@@ -56,8 +58,7 @@ class KindSpec:
 
     ``required``: dataset paths every file of this kind and schema holds.
     ``finite``: dataset path prefixes whose values must all be finite (no NaN or inf).
-    ``upgrade``: for an old schema, a function turning the artefact read with it into one of
-    the next schema (applied in a chain up to the current one).
+    ``upgrade``: for an old schema, its artefact to the next schema's (chained to the newest).
     """
 
     kind: str
@@ -83,8 +84,7 @@ def known_kinds() -> list[str]:
 
 def current_schema(kind: str) -> int:
     """The newest schema registered for ``kind`` (the one this version writes)."""
-    schemas = [schema for k, schema in _REGISTRY if k == kind]
-    if not schemas:
+    if not (schemas := [schema for k, schema in _REGISTRY if k == kind]):
         raise KeyError(f"unknown artefact kind {kind!r}")
     return max(schemas)
 
