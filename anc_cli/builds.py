@@ -1,4 +1,5 @@
-"""The builds a result's bits depend on: Python, numpy, scipy and pymunk (chipmunk inside).
+"""The builds a result's bits depend on: Python, numpy, scipy, pymunk (chipmunk inside) and
+h5py (which stores them).
 
 The same inputs give the same bits on any number of workers and machines only when these are
 the same builds; every artefact records them (:func:`builds`), and a cluster's workers or a
@@ -12,7 +13,7 @@ import platform
 import sys
 from importlib import metadata
 
-PACKAGES = ("numpy", "scipy", "pymunk")
+PACKAGES = ("numpy", "scipy", "pymunk", "h5py")
 
 
 def builds() -> dict[str, str]:

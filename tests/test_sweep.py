@@ -254,3 +254,24 @@ def test_a_run_of_another_experiment_in_the_folder_is_one_line(runner, short_tra
     line = one_error_line(runner.invoke(app, sweep_args(short_trace, tmp_path, "0",
                                                         "--workers", "2")))
     assert "seed-0.h5" in line and "--seed 5" in line
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal: Linux")
+def test_a_sweep_killed_with_sigkill_leaves_no_run_process_behind(short_trace, tmp_path):
+    from tests.test_evolve import _alive, _children
+
+    command = [sys.executable, "-m", "anc_cli", "sweep", "--seeds", "0-3", "--out-dir",
+               str(tmp_path), "--quiet", "--trace", str(short_trace), "--weights-dir",
+               str(GOLDEN), "--evaluations", "400", "--workers", "2"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline, runs = time.monotonic() + 60, set()
+    while time.monotonic() < deadline and len(runs) < 2:
+        runs = {pid for pid in _children(process.pid) if _alive(pid)}
+        time.sleep(0.05)
+    assert len(runs) == 2, "the sweep should have started two run processes"
+    process.kill()
+    process.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and any(_alive(pid) for pid in runs):
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in runs)

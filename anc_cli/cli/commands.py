@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from anc_cli.brain.controller import NETS
+from anc_cli.builds import mismatches
 from anc_cli.cli.app import (
     CliError,
     JsonOption,
@@ -21,6 +22,7 @@ from anc_cli.cli.app import (
     report_result,
     world_of,
 )
+from anc_cli.cli.evolving import warn
 from anc_cli.cli.partners import replay_set
 from anc_cli.cli.render import (
     render_info,
@@ -37,7 +39,7 @@ from anc_cli.stages.partners import trace_set
 from anc_cli.stages.pretrain import pretrain_net
 from anc_cli.stages.record import player_robot
 from anc_cli.stages.replay import replay_baseline, replay_evolved
-from anc_cli.store.format import check_inputs, describe, read_artefact
+from anc_cli.store.format import check_inputs, describe, read_artefact, read_header
 from anc_cli.store.trace import write_trace
 from anc_cli.store.trajectory import write_trajectory
 from anc_cli.store.weights import summary_of, write_weights
@@ -235,6 +237,9 @@ def replay(
             raise CliError("--trace is needed to replay a baseline")
         played = replay_baseline(trace_path, name, with_ball=not no_ball)
     else:
+        differ = mismatches(read_header(artefact).get("builds", {}))
+        warn([f"{artefact} was evolved on other builds ({', '.join(differ)}): its replay may "
+              f"not give the stored fitness"] if differ else [])
         with stage_progress(quiet or not draws) as progress:
             played = replay_evolved(artefact, trace_path, weights_dir, accepted,
                                     with_ball=not no_ball, draws=draws,
@@ -302,6 +307,7 @@ def info(
     description = describe(artefact)
     description["inputs"] = [dict(ref.to_dict(), status=status)
                              for ref, status in check_inputs(artefact)]
+    description["build_mismatches"] = mismatches(artefact.builds)
     world = artefact.config.get("world", artefact.config if artefact.kind == "trace" else None)
     if isinstance(world, dict):
         description["world_differences"] = differences(from_dict(WorldConfig, world))
@@ -309,3 +315,5 @@ def info(
         typer.echo(json.dumps(description, indent=2, sort_keys=True))
     else:
         render_info(description)
+    warn([f"{file} was written on other builds ({', '.join(description['build_mismatches'])}): "
+          f"replayed here it may give other bits"] if description["build_mismatches"] else [])

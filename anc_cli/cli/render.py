@@ -42,6 +42,8 @@ def render_info(description: dict[str, Any]) -> None:
             table.add_row(ref["kind"], ref["path"], ref["sha256"][:12], ref["status"])
         stdout.print(table)
     stdout.print(_datasets(d["datasets"]))
+    if d.get("builds"):
+        stdout.print(_key_values("builds (what wrote it)", d["builds"]))
     if "world_differences" in d:
         stdout.print(_key_values("world: its differences from the shipped one",
                                  d["world_differences"] or {"(none)": "the shipped world"}))
