@@ -30,6 +30,29 @@ def atomic_path(path: os.PathLike | str) -> Iterator[Path]:
         raise
 
 
+def unwritable(path: os.PathLike | str, folder: bool = False) -> str | None:
+    """Why a file (or, with ``folder``, a folder of files) cannot be written at ``path``, or
+    None if it can: checked before the work that makes it, by making and removing a file in
+    the nearest folder that exists (what :func:`atomic_path` will do, parents made)."""
+    target = Path(path)
+    if not folder and target.is_dir():
+        return "is a folder (give a file name)"
+    if folder and target.exists() and not target.is_dir():
+        return "is a file (give a folder)"
+    existing = target if folder and target.is_dir() else target.parent
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        return f"{existing} is not a folder"
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".anc-probe.", dir=existing)
+    except OSError as err:
+        return f"cannot be written ({err.strerror or err})"
+    os.close(fd)
+    os.unlink(probe)
+    return None
+
+
 def write_text(path: os.PathLike | str, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_path(path) as tmp:

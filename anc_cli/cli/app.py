@@ -20,6 +20,7 @@ import typer
 from typer.core import TyperGroup
 
 from anc_cli import __version__
+from anc_cli.atomic import unwritable
 from anc_cli.cli.render import render_summary
 from anc_cli.config import WorldConfig
 from anc_cli.evolve.driver import ClusterError
@@ -96,6 +97,12 @@ WorldOption = Annotated[Path | None, typer.Option(
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="A world setting over --world, KEY=VALUE (n_joints=12); give it again for "
     "more.")]
+
+
+def writable(path: Path | None, option: str, folder: bool = False) -> None:
+    """CliError, one line, when ``option``'s ``path`` cannot be written: before any work."""
+    if path is not None and (problem := unwritable(path, folder)) is not None:
+        raise CliError(f"{option} {path}: {problem}")
 
 
 def world_of(world: Path | None, settings: list[str] | None) -> WorldConfig:

@@ -21,6 +21,7 @@ from anc_cli.cli.app import (
     app,
     report_result,
     world_of,
+    writable,
 )
 from anc_cli.cli.evolving import warn
 from anc_cli.cli.partners import replay_set
@@ -70,6 +71,7 @@ def pretrain(
     """
     if net not in (*NETS, "all"):
         raise CliError(f"NET must be one of {', '.join(NETS)} or all, got '{net}'")
+    writable(out_dir, "--out-dir", folder=True)
     names = NETS if net == "all" else (net,)
     cfg = world_of(world, settings)
     results, failed = {}, []
@@ -128,6 +130,7 @@ def record(
     pauses, q ends and saves (so does the end of the time). The robot runs its controller
     beside you; replaying the trace with the same controller gives the same game.
     """
+    writable(out, "--out")
     if bot is not None:
         if controller is not None or baseline is not None:
             raise CliError("--bot plays beside the straight robot: drop --controller/--baseline")
@@ -217,6 +220,8 @@ def replay(
     """
     if draws and (artefact is None or no_ball):
         raise CliError("--draws needs an evolution artefact and the ball")
+    writable(out, "--out")
+    writable(gif, "--gif")
     if artefact is not None and baseline is not None:
         raise CliError("give an evolution artefact or --baseline, not both")
     name = None if artefact is not None else baseline or "straight"
@@ -288,6 +293,7 @@ def report(
     from anc_cli.report.sweep_document import build_sweep_report
 
     out = out if out is not None else folder / "report"
+    writable(out, "--out", folder=True)
     sweep = folder.is_dir() and is_sweep(folder)
     made = build_sweep_report(folder, out) if sweep else build_report(folder, out)
     if as_json:

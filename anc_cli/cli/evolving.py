@@ -9,7 +9,15 @@ from typing import Annotated, Any
 
 import typer
 
-from anc_cli.cli.app import CliError, JsonOption, QuietOption, SeedOption, app, report_result
+from anc_cli.cli.app import (
+    CliError,
+    JsonOption,
+    QuietOption,
+    SeedOption,
+    app,
+    report_result,
+    writable,
+)
 from anc_cli.cli.render import evolve_progress
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import StopRule
@@ -123,6 +131,7 @@ def evolve(
     plus --effort-cost per bend-second it saved) is at least the parent's. Results depend only
     on --seed, never on --workers or --scheduler. Without --resume an existing --out is replaced.
     """
+    writable(out, "--out")
     request = request_of(ctx.params)
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)

@@ -13,7 +13,7 @@ from typing import Annotated, Any
 import click
 import typer
 
-from anc_cli.cli.app import CliError, JsonOption, QuietOption, app, report_result
+from anc_cli.cli.app import CliError, JsonOption, QuietOption, app, report_result, writable
 from anc_cli.cli.evolving import request_of, warn
 from anc_cli.cli.render import render_sweep, sweep_progress
 from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
@@ -60,6 +60,7 @@ def sweep(
     same command again continues unfinished runs and skips finished ones. Then anc report DIR
     gives the statistics over the seeds.
     """
+    writable(out_dir, "--out-dir", folder=True)
     base = request_of(_evolve_params(ctx, out_dir), "anc sweep")
     try:
         runs = plan(base, parse_seeds(seeds), parse_grid(grid or []), out_dir)
