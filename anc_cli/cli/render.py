@@ -166,6 +166,7 @@ class EvolveProgress:
     def __call__(self, state: Any, elapsed_s: float) -> None:
         if self._progress is None:
             return
+        self._progress.start()  # at the first generation (no-op after): see evolve_progress
         if self._began is None:
             self._began = (elapsed_s, state.evaluations)
         spent = max(elapsed_s - self._began[0], 1e-9)
@@ -183,8 +184,11 @@ def evolve_progress(quiet: bool, total: int | None) -> Iterator[EvolveProgress]:
     columns = (TextColumn("evolve"), BarColumn(), MofNCompleteColumn(),
                TextColumn("accepted {task.fields[accepted]}  best {task.fields[best]:.4f} m  "
                           "{task.fields[rate]:.2f} eval/s"), TimeElapsedColumn())
-    with Progress(*columns, console=stderr) as progress:
+    progress = Progress(*columns, console=stderr)  # started by the first generation, so a
+    try:  # run refused before its work (a bad input) prints its one line and nothing else
         yield EvolveProgress(progress, total)
+    finally:
+        progress.stop()
 
 
 def render_sweep(summary: dict[str, Any]) -> None:
@@ -225,6 +229,7 @@ class SweepProgress:
         self._best[out] = figures["best_fitness"]
         self._done += bool(figures.get("done"))
         if self._progress is not None:
+            self._progress.start()  # at the first report: see sweep_progress
             self._progress.update(self._task, completed=self._done,
                                   evaluations=sum(self._evaluations.values()),
                                   best=max(self._best.values()))
@@ -239,8 +244,11 @@ def sweep_progress(quiet: bool, total: int) -> Iterator[SweepProgress]:
     columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
                TextColumn("evaluations {task.fields[evaluations]}  "
                           "best {task.fields[best]:.4f} m"), TimeElapsedColumn())
-    with Progress(*columns, console=stderr) as progress:
+    progress = Progress(*columns, console=stderr)  # started by the first report: a sweep
+    try:  # refused before its work prints its one line and nothing else
         yield SweepProgress(progress, total)
+    finally:
+        progress.stop()
 
 
 def _flat(values: dict[str, Any]) -> dict[str, Any]:

@@ -45,6 +45,9 @@ EVOLUTION = register_kind(
         schema=1,
         required=("best", "history/evaluation", "history/fitness"),
         finite=("best",),
+        same_length=(("history/evaluation", "history/fitness", "history/score",
+                      "history/outcome", "history/wave_activity", "history/game_outcome",
+                      "history/game_score"),),
     )
 )
 

@@ -59,6 +59,7 @@ class KindSpec:
     ``required``: dataset paths every file of this kind and schema holds.
     ``finite``: dataset path prefixes whose values must all be finite (no NaN or inf).
     ``upgrade``: for an old schema, its artefact to the next schema's (chained to the newest).
+    ``same_length``: groups of datasets (those present) whose lengths must agree.
     """
 
     kind: str
@@ -66,6 +67,7 @@ class KindSpec:
     required: tuple[str, ...] = ()
     finite: tuple[str, ...] = ()
     upgrade: Callable[[Artefact], Artefact] | None = None
+    same_length: tuple[tuple[str, ...], ...] = ()  # groups of datasets of one first dimension
 
 
 _REGISTRY: dict[tuple[str, int], KindSpec] = {}
@@ -263,22 +265,14 @@ def check_inputs(artefact: Artefact) -> list[tuple[InputRef, str]]:
 
 def describe(artefact: Artefact) -> dict[str, Any]:
     """A JSON-ready description: kind, schema, version, provenance, datasets and summary."""
+    a = artefact
     return {
-        "path": str(artefact.path),
-        "kind": artefact.kind,
-        "schema": artefact.schema,
-        "anc_version": artefact.anc_version,
-        "created_utc": artefact.created_utc,
-        "seed": artefact.seed,
-        "config": artefact.config,
-        "inputs": [ref.to_dict() for ref in artefact.inputs],
-        "datasets": {
-            name: {"shape": list(array.shape), "dtype": str(array.dtype)}
-            for name, array in sorted(artefact.datasets.items())
-        },
-        "meta": artefact.meta,
-        "summary": artefact.summary,
-        "builds": artefact.builds,
+        "path": str(a.path), "kind": a.kind, "schema": a.schema, "anc_version": a.anc_version,
+        "created_utc": a.created_utc, "seed": a.seed, "config": a.config,
+        "inputs": [ref.to_dict() for ref in a.inputs],
+        "datasets": {name: {"shape": list(array.shape), "dtype": str(array.dtype)}
+                     for name, array in sorted(a.datasets.items())},
+        "meta": a.meta, "summary": a.summary, "builds": a.builds,
     }
 
 
@@ -356,11 +350,9 @@ def _spec_for(path: Path, header: dict[str, Any], expected: str | None) -> KindS
         raise ArtefactError(path, f"is a '{kind}' artefact, expected a '{expected}' artefact")
     newest = current_schema(kind)
     if schema > newest:
-        raise ArtefactError(
-            path,
-            f"'{kind}' schema {schema} is newer than this anc {__version__} reads "
-            f"(up to {newest}); you may need to update anc",
-        )
+        raise ArtefactError(path, f"'{kind}' schema {schema} is newer than this anc "
+                                  f"{__version__} reads (up to {newest}); you may need to "
+                                  f"update anc")
     if (kind, schema) not in _REGISTRY:
         raise ArtefactError(path, f"'{kind}' schema {schema} is not readable by anc {__version__}")
     return _REGISTRY[(kind, schema)]
@@ -386,6 +378,11 @@ def _validate(artefact: Artefact, spec: KindSpec) -> None:
         if any(name == p or name.startswith(p.rstrip("/") + "/") for p in spec.finite):
             if array.dtype.kind in "fc" and not np.isfinite(array).all():
                 raise ArtefactError(artefact.path, f"dataset '{name}' holds NaN or infinite values")
+    for group in spec.same_length:
+        lengths = {n: len(artefact.datasets[n]) for n in group if n in artefact.datasets}
+        if len(set(lengths.values())) > 1:
+            told = ", ".join(f"{n} {k}" for n, k in lengths.items())
+            raise ArtefactError(artefact.path, f"datasets differ in length ({told})")
 
 
 def _upgraded(artefact: Artefact) -> Artefact:

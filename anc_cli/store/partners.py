@@ -30,7 +30,9 @@ PARTNERS = register_kind(
     KindSpec(kind="partners", schema=1,
              required=("games/trace", "games/outcome", "games/rise", "games/wave_activity",
                        "games/release_tick", "games/fresh_wins"),
-             finite=("games/rise",))
+             finite=("games/rise",),
+             same_length=(("games/trace", "games/outcome", "games/rise", "games/wave_activity",
+                           "games/release_tick", "games/fresh_wins"),))
 )
 
 

@@ -22,7 +22,8 @@ from anc_cli.store.format import (
 )
 
 TRACE = register_kind(
-    KindSpec(kind="trace", schema=1, required=("actions/move", "actions/bend"))
+    KindSpec(kind="trace", schema=1, required=("actions/move", "actions/bend"),
+             same_length=(("actions/move", "actions/bend"),))
 )
 
 

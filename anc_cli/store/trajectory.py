@@ -25,8 +25,12 @@ from anc_cli.sim.game import EpisodeResult
 from anc_cli.sim.trace import Trace
 from anc_cli.store.format import InputRef, KindSpec, register_kind, write_artefact
 
+PER_TICK = ("time", "ball/position", "ball/velocity", "robot/poses", "robot/outputs",
+            "robot/sensors", "robot/joint_angles", "wall/poses", "wall/state", "human/move",
+            "human/bend", "controller/behaviour", "controller/presence")  # a row a tick
 TRAJECTORY = register_kind(
-    KindSpec(kind="trajectory", schema=1, required=("ball/position", "ball/velocity"))
+    KindSpec(kind="trajectory", schema=1, required=("ball/position", "ball/velocity"),
+             same_length=(PER_TICK,))
 )
 
 
