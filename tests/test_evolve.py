@@ -701,3 +701,43 @@ def test_a_bad_stored_layout_is_one_line_naming_the_file(runner, short_trace, tm
     assert result.exit_code == 2 and problem in result.stderr
     assert str(out) in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize(("children", "compare"), [(1, "stored"), (2, "mean")])
+def test_four_workers_guess_ahead_throw_guesses_away_and_change_nothing(
+        runner, short_trace, tmp_path, children, compare):
+    """Issue 20, item 3: with 4 workers the run keeps generations in flight, throws some away
+    at an acceptance, and still ends where 1 worker ends: every dataset and every count."""
+    summaries = {}
+    for workers in ("1", "4"):
+        result = runner.invoke(app, evolve_args(short_trace, tmp_path / f"w{workers}.h5",
+                                                "--evaluations", "16", "--seed", "2",
+                                                "--children", str(children), "--compare",
+                                                compare, "--workers", workers))
+        assert result.exit_code == 0, result.output
+        summaries[workers] = json.loads(result.stdout)
+    assert same_run(tmp_path / "w1.h5", tmp_path / "w4.h5")
+    one, four = read_artefact(tmp_path / "w1.h5").meta, read_artefact(tmp_path / "w4.h5").meta
+    assert {k: v for k, v in one.items() if k != "elapsed_s"} == \
+        {k: v for k, v in four.items() if k != "elapsed_s"}
+    assert one["accepted"] >= 1
+    assert summaries["1"]["lookahead_discarded"] == 0 < summaries["4"]["lookahead_discarded"]
+
+
+def test_resume_refuses_a_changed_trace_or_climber_and_keeps_the_file(runner, short_trace,
+                                                                     tmp_path):
+    trace = tmp_path / "short.h5"
+    shutil.copy(short_trace, trace)
+    out = tmp_path / "e.h5"
+    assert runner.invoke(app, evolve_args(trace, out, "--evaluations", "2",
+                                          "--workers", "1")).exit_code == 0
+    before = out.read_bytes()
+    climber = one_error_line(runner.invoke(app, evolve_args(trace, out, "--evaluations", "4",
+                                                            "--children", "2", "--resume")))
+    assert "was run with EvolveConfig" in climber
+    changed = read_trace(trace)
+    write_trace(trace, dataclasses.replace(changed, move=-changed.move), seed=1)
+    line = one_error_line(runner.invoke(app, evolve_args(trace, out, "--evaluations", "4",
+                                                         "--resume")))
+    assert "was run on another short.h5" in line
+    assert out.read_bytes() == before

@@ -115,6 +115,7 @@ class ClusterEvaluator:
         self.name = f"anc-problem-{uuid.uuid4().hex}"  # one run's problem among others'
         client.register_plugin(ProblemPlugin(self.name, problem), name=self.name)
         self.workers = workers or max(1, sum(client.nthreads().values()))
+        self.discarded = 0  # generations guessed ahead, thrown away at an acceptance
 
     def supersede(self, version: int) -> None:
         """Nothing to tell the workers: the driver cancels the abandoned generations."""

@@ -40,6 +40,7 @@ class Evaluator:
 
     def __init__(self, problem: Problem, workers: int = 1) -> None:
         self.problem, self.workers = problem, max(1, workers)
+        self.discarded = 0  # generations guessed ahead, thrown away at an acceptance
         self._pool: Executor | None = None
         self._version = None  # the parent the run is at, shared with the workers
         if self.workers > 1:
@@ -194,6 +195,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
             generation = flight.popleft()
             if climber.tell(generation.candidates, generation.results()):
                 evaluator.supersede(climber.state.accepted)
+                evaluator.discarded += len(flight)
                 _drop(flight)  # made from the old parent
             if on_generation is not None:
                 on_generation(climber.state, time.monotonic() - began)

@@ -129,7 +129,8 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
         run(climber, evaluator, request.stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
-    return dict(summary)
+    # how much look-ahead this leg threw away (depends on the workers, never the result)
+    return dict(summary, lookahead_discarded=evaluator.discarded)
 
 
 def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
