@@ -271,3 +271,33 @@ def test_the_hold_times_are_options_with_bounds(runner, tmp_path):
         result = runner.invoke(app, ["record", option, value, "--out", str(tmp_path / "t.h5")])
         assert result.exit_code == 2 and option in result.output
     assert not (tmp_path / "t.h5").exists()
+
+
+def test_a_game_beside_an_evolved_robot_replays_exactly(tmp_path, runner):
+    """Issue 20, item 7: ``record --controller`` plays beside the evolved robot with its
+    evaluation's noise; replaying the recorded trace with that run gives the live game's ball,
+    to the bit."""
+    from tests.test_evolve import GOLDEN, ROOT, evolve_args
+
+    evolved = tmp_path / "evolved.h5"
+    result = runner.invoke(app, evolve_args(ROOT / "traces" / "low.h5", evolved,
+                                            "--evaluations", "2", "--workers", "1"))
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "beside.h5"
+    term = Pty([str(ANC), "record", "--controller", str(evolved), "--seconds", "6", "--out",
+                str(out), "--json"])
+    wait_for(term, "press space")
+    term.hold(LEFT, 0.6)
+    os.write(term.fd, b" ")  # release the ball
+    term.pump(1.5)
+    os.write(term.fd, b"q")
+    assert term.finish() == 0, term.screen.decode(errors="replace")[-2000:]
+    screen = term.screen.decode(errors="replace")
+    summary = __import__("json").loads(screen[screen.rindex('{"controller"'):].splitlines()[0])
+    assert summary["controller"] == f"anc:{evolved}"
+    assert read_artefact(out).meta["release_tick"] is not None
+    replayed = tmp_path / "replayed.h5"
+    result = runner.invoke(app, ["replay", str(evolved), "--trace", str(out), "--weights-dir",
+                                 str(GOLDEN), "--out", str(replayed), "-q"])
+    assert result.exit_code == 0, result.output
+    assert read_artefact(replayed)["ball/position"][-1].tolist() == summary["game"]["ball_m"]
