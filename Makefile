@@ -34,7 +34,7 @@ CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
-.PHONY: install test test-long all bench clean traces golden paper partners sweep compare
+.PHONY: install test test-long all bench clean traces golden paper partners sweep compare lock
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
@@ -174,10 +174,19 @@ $(ART)/replay-%-wave.h5: traces/%.h5 $(STAMP)
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --disable-pip-version-check -e '.[dev]'
+	$(BIN)/python -m pip install -q --disable-pip-version-check -c constraints.txt -e '.[dev]'
 	touch $@
+
+# re-resolve pyproject.toml's ranges in a fresh venv and pin what they give (newer numpy,
+# scipy or pymunk may change bits: run `make golden` and the tests after it, and say why)
+lock:
+	rm -rf .lock-venv && $(PYTHON) -m venv .lock-venv
+	.lock-venv/bin/python -m pip install -q --disable-pip-version-check -e '.[dev]'
+	head -3 constraints.txt > constraints.new
+	.lock-venv/bin/python -m pip freeze --exclude-editable >> constraints.new
+	mv constraints.new constraints.txt && rm -rf .lock-venv
 
 test: install
 	$(BIN)/ruff check anc_cli tests bench scripts
