@@ -741,3 +741,12 @@ def test_resume_refuses_a_changed_trace_or_climber_and_keeps_the_file(runner, sh
                                                          "--resume")))
     assert "was run on another short.h5" in line
     assert out.read_bytes() == before
+
+
+def test_more_workers_than_cores_is_warned_of_and_changes_nothing(runner, short_trace,
+                                                                  tmp_path, monkeypatch):
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    result = runner.invoke(app, evolve_args(short_trace, tmp_path / "e.h5", "--evaluations",
+                                            "2", "--workers", "2"))
+    assert result.exit_code == 0, result.output
+    assert "--workers 2 is more than this machine's 1 cores" in result.stderr

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import inspect
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -103,6 +104,15 @@ def writable(path: Path | None, option: str, folder: bool = False) -> None:
     """CliError, one line, when ``option``'s ``path`` cannot be written: before any work."""
     if path is not None and (problem := unwritable(path, folder)) is not None:
         raise CliError(f"{option} {path}: {problem}")
+
+
+def cores_warning(workers: int) -> list[str]:
+    """A warning when ``--workers`` asks for more processes than the machine has cores."""
+    cores = os.cpu_count() or 1
+    if workers <= cores:
+        return []
+    return [f"--workers {workers} is more than this machine's {cores} cores: the processes "
+            f"share them (the result is the same, each game slower)"]
 
 
 def world_of(world: Path | None, settings: list[str] | None) -> WorldConfig:

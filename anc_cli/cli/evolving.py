@@ -15,6 +15,7 @@ from anc_cli.cli.app import (
     QuietOption,
     SeedOption,
     app,
+    cores_warning,
     report_result,
     writable,
 )
@@ -133,6 +134,8 @@ def evolve(
     """
     writable(out, "--out")
     request = request_of(ctx.params)
+    if request.scheduler is None:
+        warn(cores_warning(request.workers))
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)
     warn(summary.get("warnings", []))

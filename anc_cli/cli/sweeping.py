@@ -13,7 +13,15 @@ from typing import Annotated, Any
 import click
 import typer
 
-from anc_cli.cli.app import CliError, JsonOption, QuietOption, app, report_result, writable
+from anc_cli.cli.app import (
+    CliError,
+    JsonOption,
+    QuietOption,
+    app,
+    cores_warning,
+    report_result,
+    writable,
+)
 from anc_cli.cli.evolving import request_of, warn
 from anc_cli.cli.render import render_sweep, sweep_progress
 from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
@@ -62,6 +70,8 @@ def sweep(
     """
     writable(out_dir, "--out-dir", folder=True)
     base = request_of(_evolve_params(ctx, out_dir), "anc sweep")
+    if scheduler is None:
+        warn(cores_warning(workers))
     try:
         runs = plan(base, parse_seeds(seeds), parse_grid(grid or []), out_dir)
     except (ValueError, TypeError) as err:
