@@ -200,8 +200,11 @@ def test_the_report_of_a_sweep_tests_the_findings_across_seeds(runner, experimen
     for group in sweep["groups"].values():
         assert group["seeds"] == [0, 1, 2]
         assert {"median", "iqr", "ci95", "n"} <= set(group["best_fitness"])
-    waves = {name: [read_artefact(experiments_sweep / name / f"seed-{k}.replay.h5")
-                    .summary["wave_activity"] for k in range(3)] for name in ("high", "low")}
+    waves = {name: [_replay_figures(experiments_sweep / name / f"seed-{k}.replay.h5")
+                    ["wave_activity"] for k in range(3)] for name in ("high", "low")}
+    shares = [_replay_figures(experiments_sweep / "low" / f"seed-{k}.replay.h5")["wave_share"]
+              for k in range(3)]
+    assert sweep["groups"]["low"]["state3_share"]["median"] == np.median(shares)
     assert sweep["groups"]["high"]["wave_activity"]["median"] == np.median(waves["high"])
     wave = next(v for v in sweep["verdicts"] if "less wave" in v["claim"])
     assert wave["groups"] == ["high", "low"] and wave["seeds"] == 3
@@ -211,6 +214,14 @@ def test_the_report_of_a_sweep_tests_the_findings_across_seeds(runner, experimen
     assert {"report.md", "index.html", "sweep-measures.png"} <= {p.name for p in
                                                                  tmp_path.iterdir()}
     assert "Mann-Whitney U" in (tmp_path / "report.md").read_text()
+
+
+def _replay_figures(path: Path) -> dict:
+    """A replay's behaviour figures, from its ticks (as the pipeline's report reads them)."""
+    from anc_cli.stages.analysis import behaviour_figures
+
+    replay = read_artefact(path)
+    return behaviour_figures(replay.datasets, replay.summary.get("release_tick") or 0)
 
 
 def test_a_sweep_run_without_its_replay_is_one_line(runner, experiments_sweep, tmp_path):

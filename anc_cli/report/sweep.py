@@ -25,6 +25,7 @@ from scipy import stats
 
 from anc_cli.report.findings import MARKEDLY_LESS
 from anc_cli.seeding import report_stream
+from anc_cli.stages.analysis import behaviour_figures
 from anc_cli.store.format import Artefact, ArtefactError, read_artefact
 
 ALPHA = 0.05  # a finding holds across seeds when its test's p is below this
@@ -95,7 +96,9 @@ def _measures(path: Path, run: Artefact) -> dict[str, float | None]:
     replay_path = path.with_suffix(".replay.h5")
     if not replay_path.exists():
         raise ArtefactError(path, "has no replay beside it (run anc sweep again to make it)")
-    replay = read_artefact(replay_path, "trajectory").summary
+    played = read_artefact(replay_path, "trajectory")  # its figures as the pipeline's report
+    replay = dict(played.summary, **behaviour_figures(  # reads them: from its ticks
+        played.datasets, played.summary.get("release_tick") or 0))
     held_out = path.with_suffix(".held-out.h5")
     first_win = run.summary.get("first_win_evaluation")
     draws = replay.get("fresh_draws") or 0
