@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -166,7 +166,7 @@ class EvolveProgress:
     def __call__(self, state: Any, elapsed_s: float) -> None:
         if self._progress is None:
             return
-        self._progress.start()  # at the first generation (no-op after): see evolve_progress
+        self._progress.start()  # at the first generation (a no-op after): see _bar
         if self._began is None:
             self._began = (elapsed_s, state.evaluations)
         spent = max(elapsed_s - self._began[0], 1e-9)
@@ -176,19 +176,26 @@ class EvolveProgress:
 
 
 @contextmanager
-def evolve_progress(quiet: bool, total: int | None) -> Iterator[EvolveProgress]:
-    """A rich bar on stderr for ``anc evolve`` (none with ``quiet``)."""
+def _bar(quiet: bool, columns: tuple, make: Callable[[Progress | None], Any]) -> Iterator[Any]:
+    """``make(progress)``: a command's progress callback over a rich bar on stderr (``make
+    (None)`` with ``quiet``). The callback starts the bar at its first update, so a command
+    refused before its work (a bad input) prints its one line and nothing else."""
     if quiet:
-        yield EvolveProgress(None, total)
+        yield make(None)
         return
+    progress = Progress(*columns, console=stderr)
+    try:
+        yield make(progress)
+    finally:
+        progress.stop()
+
+
+def evolve_progress(quiet: bool, total: int | None):
+    """A rich bar on stderr for ``anc evolve`` (none with ``quiet``): an EvolveProgress."""
     columns = (TextColumn("evolve"), BarColumn(), MofNCompleteColumn(),
                TextColumn("accepted {task.fields[accepted]}  best {task.fields[best]:.4f} m  "
                           "{task.fields[rate]:.2f} eval/s"), TimeElapsedColumn())
-    progress = Progress(*columns, console=stderr)  # started by the first generation, so a
-    try:  # run refused before its work (a bad input) prints its one line and nothing else
-        yield EvolveProgress(progress, total)
-    finally:
-        progress.stop()
+    return _bar(quiet, columns, lambda progress: EvolveProgress(progress, total))
 
 
 def render_sweep(summary: dict[str, Any]) -> None:
@@ -229,26 +236,18 @@ class SweepProgress:
         self._best[out] = figures["best_fitness"]
         self._done += bool(figures.get("done"))
         if self._progress is not None:
-            self._progress.start()  # at the first report: see sweep_progress
+            self._progress.start()  # at the first report (a no-op after): see _bar
             self._progress.update(self._task, completed=self._done,
                                   evaluations=sum(self._evaluations.values()),
                                   best=max(self._best.values()))
 
 
-@contextmanager
-def sweep_progress(quiet: bool, total: int) -> Iterator[SweepProgress]:
-    """A rich bar on stderr for ``anc sweep`` (none with ``quiet``)."""
-    if quiet:
-        yield SweepProgress(None, total)
-        return
+def sweep_progress(quiet: bool, total: int):
+    """A rich bar on stderr for ``anc sweep`` (none with ``quiet``): a SweepProgress."""
     columns = (TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
                TextColumn("evaluations {task.fields[evaluations]}  "
                           "best {task.fields[best]:.4f} m"), TimeElapsedColumn())
-    progress = Progress(*columns, console=stderr)  # started by the first report: a sweep
-    try:  # refused before its work prints its one line and nothing else
-        yield SweepProgress(progress, total)
-    finally:
-        progress.stop()
+    return _bar(quiet, columns, lambda progress: SweepProgress(progress, total))
 
 
 def _flat(values: dict[str, Any]) -> dict[str, Any]:
