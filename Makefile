@@ -53,8 +53,10 @@ PARTNER_REPLAYS_high := $(foreach s,$(SETS),$(ART)/partners-high-$(s)-evolved-pa
 all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
 	$(GENERALISATION) $(ART)/evolved-low-partners.h5 $(PARTNER_REPLAYS_low) $(REPORT)
 
-# the pretrained nets, one file each (each net has its own random stream: same as `all`)
-$(NETS): $(ART)/%.h5: $(STAMP)
+# the pretrained nets, one file each (each net has its own random stream: same as `all`).
+# The install is an order-only prerequisite: a reinstall (a new lock) does not retrain them,
+# which would give them new sha256s and refuse every run left to resume against the old ones
+$(NETS): $(ART)/%.h5: | $(STAMP)
 	$(ANC) pretrain $* --seed $(SEED) --out-dir $(ART)
 
 # evolution checkpoints into $@.run (kept if interrupted: the next make resumes it), and the
