@@ -224,13 +224,17 @@ def _replay_figures(path: Path) -> dict:
     return behaviour_figures(replay.datasets, replay.summary.get("release_tick") or 0)
 
 
-def test_a_sweep_run_without_its_replay_is_one_line(runner, experiments_sweep, tmp_path):
-    broken = tmp_path / "broken"
-    shutil.copytree(experiments_sweep, broken)
-    (broken / "low" / "seed-1.replay.h5").unlink()
-    line = one_error_line(runner.invoke(app, ["report", str(broken), "--out",
-                                              str(tmp_path / "out")]))
-    assert "seed-1.h5" in line and "no replay" in line
+def test_a_sweep_under_way_is_reported_without_its_unfinished_runs(runner, experiments_sweep,
+                                                                  tmp_path):
+    under_way = tmp_path / "under-way"
+    shutil.copytree(experiments_sweep, under_way)
+    (under_way / "low" / "seed-1.replay.h5").unlink()  # evolved, its replay not made yet
+    result = runner.invoke(app, ["report", str(under_way), "--out", str(tmp_path / "out"),
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    low = json.loads(result.stdout)["sweep"]["groups"]["low"]
+    assert low["seeds"] == [0, 2] and low["unfinished"] == 1 and low["best_fitness"]["n"] == 2
+    assert "1 runs still under way" in (tmp_path / "out" / "report.md").read_text()
 
 
 def test_settings_side_by_side_are_compared_measure_by_measure(runner, short_trace,

@@ -49,6 +49,7 @@ class Group:
     config: dict[str, Any]  # the runs' evolve and controller configs (their setting)
     seeds: list[int] = field(default_factory=list)
     values: dict[str, list[float | None]] = field(default_factory=dict)  # measure -> per seed
+    unfinished: int = 0  # runs still under way, left out
 
     @property
     def parent(self) -> str:
@@ -70,8 +71,9 @@ def _runs_in(folder: Path) -> list[Path]:
 
 
 def groups(folder: Path) -> list[Group]:
-    """The sweep's groups, by folder name (ArtefactError for a run without its replay, or a
-    folder whose runs are of different settings)."""
+    """The sweep's groups, by folder name. A run still under way (its evolution unfinished,
+    or its replay not made yet) is left out and counted (``Group.unfinished``): a sweep can
+    be read while it runs. ArtefactError for a folder whose runs are of different settings."""
     found: dict[Path, Group] = {}
     for path in _runs_in(folder):
         run = read_artefact(path, "evolution")
@@ -82,6 +84,9 @@ def groups(folder: Path) -> list[Group]:
                                               values={m: [] for m in MEASURES}))
         if config != group.config or _trace_stem(run) != group.trace:
             raise ArtefactError(path, f"is not of the setting of the other runs in {where}")
+        if not run.meta.get("done") or not path.with_suffix(".replay.h5").exists():
+            group.unfinished += 1
+            continue
         group.seeds.append(run.seed)
         for measure, value in _measures(path, run).items():
             group.values[measure].append(value)
@@ -93,11 +98,8 @@ def _trace_stem(run: Artefact) -> str:
 
 
 def _measures(path: Path, run: Artefact) -> dict[str, float | None]:
-    replay_path = path.with_suffix(".replay.h5")
-    if not replay_path.exists():
-        raise ArtefactError(path, "has no replay beside it (run anc sweep again to make it)")
-    played = read_artefact(replay_path, "trajectory")  # its figures as the pipeline's report
-    replay = dict(played.summary, **behaviour_figures(  # reads them: from its ticks
+    played = read_artefact(path.with_suffix(".replay.h5"), "trajectory")
+    replay = dict(played.summary, **behaviour_figures(  # from its ticks, as the pipeline's
         played.datasets, played.summary.get("release_tick") or 0))
     held_out = path.with_suffix(".held-out.h5")
     first_win = run.summary.get("first_win_evaluation")
@@ -227,7 +229,7 @@ def comparisons(found: list[Group]) -> list[dict[str, Any]]:
 def statistics(found: list[Group]) -> dict[str, Any]:
     """Every group's measures described, the verdicts and the comparisons: the report's
     ``--json``."""
-    return {"groups": {g.name: {"trace": g.trace, "seeds": g.seeds,
+    return {"groups": {g.name: {"trace": g.trace, "seeds": g.seeds, "unfinished": g.unfinished,
                                 "strategy": (g.config.get("evolve") or {}).get("strategy",
                                                                                "hill"),
                                 **{m: describe(g.measure(m)) for m in MEASURES}}

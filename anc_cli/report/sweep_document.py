@@ -108,8 +108,10 @@ VERDICT_HEAD = ["finding", "high vs low", "test", "p", "A12", "seeds it holds fo
 
 
 def markdown(made: SweepReport) -> str:
+    waiting = sum(g["unfinished"] for g in made.stats["groups"].values())
     lines = ["# anc report: a sweep", "", f"Runs from `{made.folder}`: "
-             f"{len(made.stats['groups'])} groups of seeds.", "",
+             f"{len(made.stats['groups'])} groups of seeds"
+             + (f"; {waiting} runs still under way, left out." if waiting else "."), "",
              "## The paper's findings across seeds", ""]
     lines += _md_table(VERDICT_HEAD, verdict_rows(made.stats)) or ["No pair of experiments "
                                                                    "(high and low runs of one "
