@@ -46,7 +46,9 @@ def build_sweep_report(folder: Path, out: Path) -> SweepReport:
 
 
 def strip_plot(found: list[Group], out: Path) -> str:
-    """One panel per measure: each group's seeds as dots, its median as a bar."""
+    """One panel per measure: each group's seeds as dots, its median as a bar (a group whose
+    runs are all still under way is left out)."""
+    found = [g for g in found if g.seeds] or found
     measures = [m for m in MEASURES if any(g.measure(m).size for g in found)]
     columns = min(3, len(measures))
     rows = -(-len(measures) // columns)
