@@ -139,12 +139,13 @@ sweep: install $(NETS)
 # the optimisers compared on the low experiment over the sweep's seeds: the paper's (1+1)
 # climber, (1+4), and CMA-ES (pycma's default population, 19), each with make all's scoring
 # and budget; then the statistics, with each pair's tests (README, "CMA-ES")
+STRATEGY_hill := --children 1
+STRATEGY_hill-children-4 := --children 4
+STRATEGY_cma := --strategy cma
 compare: install $(NETS)
-	$(foreach s,hill:--children=1 hill-children-4:--children=4 cma:--strategy=cma,\
-		$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/low.h5 --weights-dir $(ART) \
-		$(BUDGET_low) $(CLIMBER) $(subst =, ,$(word 2,$(subst :, ,$(s)))) \
-		--held-out traces/low/held-out $(SWEEP_ON) \
-		--out-dir $(SWEEP)/strategies/$(word 1,$(subst :, ,$(s))) &&) true
+	$(foreach s,hill hill-children-4 cma,$(ANC) sweep --seeds $(SWEEP_SEEDS) \
+		--trace traces/low.h5 --weights-dir $(ART) $(BUDGET_low) $(CLIMBER) $(STRATEGY_$(s)) \
+		--held-out traces/low/held-out $(SWEEP_ON) --out-dir $(SWEEP)/strategies/$(s) &&) true
 	$(ANC) report $(SWEEP)/strategies --out $(SWEEP)/strategies/report
 
 # the golden weights the tests compare against (remake only on purpose, and say why)

@@ -15,7 +15,7 @@ import pytest
 from anc_cli.cli import app
 from anc_cli.store.format import read_artefact
 from tests.dask_cluster import Cluster
-from tests.test_evolve import evolve_args, same_run
+from tests.test_evolve import evolve_args, one_error_line, same_run
 
 BUDGET = ["--evaluations", "16", "--seed", "2", "--children", "2"]
 
@@ -125,10 +125,8 @@ def test_no_scheduler_there_is_one_line_and_exit_1(runner, short_trace, tmp_path
     out = tmp_path / "never.h5"
     result = runner.invoke(app, evolve_args(short_trace, out, *BUDGET,
                                             "--scheduler", "tcp://127.0.0.1:9"))
-    assert result.exit_code == 1
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and "no Dask scheduler answers at tcp://127.0.0.1:9" in lines[0]
+    assert "no Dask scheduler answers at tcp://127.0.0.1:9" in one_error_line(result, 1)
     assert not out.exists()
     missing = runner.invoke(app, evolve_args(short_trace, out, *BUDGET,
                                              "--scheduler", str(tmp_path / "none.json")))
-    assert missing.exit_code == 1 and "none.json" in missing.stderr
+    assert "none.json" in one_error_line(missing, 1)

@@ -56,10 +56,14 @@ def test_one_seed_and_the_same_commands_give_the_same_rollout():
 
 def test_a_set_or_a_bot_kind_picks_the_partner_from_the_seed():
     folder = gym.make(ENV_ID, trace=str(ROOT / "traces" / "low" / "train"))
-    starts = {seed: folder.reset(seed=seed)[1] and folder.unwrapped.trace.move.tobytes()
-              for seed in range(6)}
-    assert len(set(starts.values())) > 1  # different partners for different seeds
-    assert folder.reset(seed=2) and folder.unwrapped.trace.move.tobytes() == starts[2]
+
+    def partner(seed: int) -> bytes:
+        folder.reset(seed=seed)
+        return folder.unwrapped.trace.move.tobytes()
+
+    partners = {seed: partner(seed) for seed in range(6)}
+    assert len(set(partners.values())) > 1  # different partners for different seeds
+    assert partner(2) == partners[2]
     bots = gym.make(ENV_ID, trace="high", bot_seconds=3.0)
     bots.reset(seed=5)
     trace = bots.unwrapped.trace

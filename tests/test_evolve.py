@@ -479,8 +479,9 @@ def test_ctrl_c_on_two_workers_exits_130_leaves_nothing_and_resumes_to_the_same_
 
 
 # ------------------------------------------------------------------ bad input
-def one_error_line(result) -> str:
-    assert result.exit_code == 2, result.output
+def one_error_line(result, code: int = 2) -> str:
+    """The one ``anc: error:`` line of a command that exited with ``code``."""
+    assert result.exit_code == code, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("anc: error: ")
     return lines[0]

@@ -32,7 +32,7 @@ MAY_IMPORT = {
     "view": {"leaves", "sim"},
     "stages": {"leaves", "sim", "brain", "evolve", "store", "view"},
     "report": {"leaves", "brain", "store", "stages"},
-    "envs": {"leaves", "sim", "store", "view"},
+    "envs": {"leaves", "sim", "store", "view", "stages"},
     "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report", "envs"},
 }
 # the package's root registers the Gymnasium env (anc_cli.envs' __init__ imports no module of

@@ -3,8 +3,8 @@
 The commands are in :mod:`anc_cli.cli.commands`; :mod:`anc_cli.cli` registers them.
 
 Exit status: 0 success, 1 a failed run (for example a bar not met, or a Dask cluster that
-cannot be reached or goes away), 2 bad input (an artefact
-problem or an impossible option), 130 interrupted. Errors are one line on stderr, no traceback.
+cannot be reached or goes away), 2 bad input (an artefact problem or an impossible option),
+130 interrupted. Errors are one line on stderr, no traceback; warnings too, and go on.
 """
 
 from __future__ import annotations
@@ -104,6 +104,12 @@ def writable(path: Path | None, option: str, folder: bool = False) -> None:
     """CliError, one line, when ``option``'s ``path`` cannot be written: before any work."""
     if path is not None and (problem := unwritable(path, folder)) is not None:
         raise CliError(f"{option} {path}: {problem}")
+
+
+def warn(warnings: list[str]) -> None:
+    """Each warning, a line on stderr (the command goes on)."""
+    for warning in warnings:
+        typer.echo(f"anc: warning: {warning}", err=True)
 
 
 def cores_warning(workers: int) -> list[str]:

@@ -20,10 +20,10 @@ from anc_cli.cli.app import (
     WorldOption,
     app,
     report_result,
+    warn,
     world_of,
     writable,
 )
-from anc_cli.cli.evolving import warn
 from anc_cli.cli.partners import replay_set
 from anc_cli.cli.render import (
     render_info,
@@ -40,9 +40,9 @@ from anc_cli.stages.partners import trace_set
 from anc_cli.stages.pretrain import pretrain_net
 from anc_cli.stages.record import player_robot
 from anc_cli.stages.replay import replay_baseline, replay_evolved
+from anc_cli.store.evolution import read_evolution
 from anc_cli.store.format import check_inputs, describe, read_artefact, read_header
-from anc_cli.store.trace import write_trace
-from anc_cli.store.trajectory import write_trajectory
+from anc_cli.store.trace import read_trace, write_trace
 from anc_cli.store.weights import summary_of, write_weights
 from anc_cli.store.world import differences, differences_between
 from anc_cli.view.gif import write_gif
@@ -237,9 +237,11 @@ def replay(
     trace_path = traces[0] if traces else None
     if view and not sys.stderr.isatty():
         raise CliError("--view needs a terminal on stderr")
+    if name is not None and trace_path is None:
+        raise CliError("--trace is needed to replay a baseline")
+    if world is not None or settings:
+        _insist_on_world(world_of(world, settings), trace_path, artefact)
     if name is not None:
-        if trace_path is None:
-            raise CliError("--trace is needed to replay a baseline")
         played = replay_baseline(trace_path, name, with_ball=not no_ball)
     else:
         differ = mismatches(read_header(artefact).get("builds", {}))
@@ -249,14 +251,8 @@ def replay(
             played = replay_evolved(artefact, trace_path, weights_dir, accepted,
                                     with_ball=not no_ball, draws=draws,
                                     on_draw=lambda k: progress("fresh noise", k, draws))
-    if (world is not None or settings) and played.trace.world != world_of(world, settings):
-        differ = differences_between(played.trace.world, world_of(world, settings))
-        raise CliError(f"the trace was recorded in another world than --world/--set "
-                       f"(it differs in {', '.join(differ)})")
     if out is not None:
-        write_trajectory(out, played.recorder.arrays(), played.result, played.trace, played.name,
-                         seed=played.seed, inputs=played.inputs, extra_config=played.config,
-                         extra_summary=played.extra_summary)
+        played.write(out)
     arrays, world_cfg = played.recorder.arrays(), played.trace.world
     if gif is not None:
         every = max(1, round(1.0 / (gif_fps * world_cfg.control_dt)))
@@ -265,6 +261,18 @@ def replay(
     if view:
         play_trajectory(arrays, world_cfg, played.result.outcome, speed)
     report_result(played.summary, as_json, quiet)
+
+
+def _insist_on_world(expected: WorldConfig, trace_path: Path | None,
+                     artefact: Path | None) -> None:
+    """CliError unless the trace to replay (or the run's own) was recorded in ``expected``:
+    checked before the game is played."""
+    recorded = (read_trace(trace_path) if trace_path is not None
+                else read_evolution(artefact)).world
+    if recorded != expected:
+        differ = differences_between(recorded, expected)
+        raise CliError(f"the trace was recorded in another world than --world/--set "
+                       f"(it differs in {', '.join(differ)})")
 
 
 @app.command(epilog="Examples: anc report ; anc report artefacts/paper --out /tmp/paper-report "

@@ -17,6 +17,7 @@ from anc_cli.cli.app import (
     app,
     cores_warning,
     report_result,
+    warn,
     writable,
 )
 from anc_cli.cli.render import evolve_progress
@@ -172,8 +173,3 @@ def _evolve_config(command: str, **settings: Any) -> EvolveConfig:
     except ValueError as err:
         raise CliError(f"{command}: {err}") from None
 
-
-def warn(warnings: list[str]) -> None:
-    """Each warning of a run, a line on stderr."""
-    for warning in warnings:
-        typer.echo(f"anc: warning: {warning}", err=True)

@@ -209,14 +209,9 @@ def render_sweep(summary: dict[str, Any]) -> None:
         table.add_column(heading, justify="left" if column in ("setting", "status")
                          else "right")
     for run in summary["results"]:
-        table.add_row(*(_cell(run.get(column)) for column in columns))
+        table.add_row(*(cell(run.get(column) if run.get(column) != "" else None)
+                        for column in columns))
     stdout.print(table)
-
-
-def _cell(value: Any) -> str:
-    if value is None or value == "":
-        return "-"
-    return f"{value:.4f}" if isinstance(value, float) else str(value)
 
 
 class SweepProgress:

@@ -20,9 +20,10 @@ from anc_cli.cli.app import (
     app,
     cores_warning,
     report_result,
+    warn,
     writable,
 )
-from anc_cli.cli.evolving import request_of, warn
+from anc_cli.cli.evolving import request_of
 from anc_cli.cli.render import render_sweep, sweep_progress
 from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
 
@@ -74,7 +75,7 @@ def sweep(
         warn(cores_warning(workers))
     try:
         runs = plan(base, parse_seeds(seeds), parse_grid(grid or []), out_dir)
-    except (ValueError, TypeError) as err:
+    except ValueError as err:
         raise CliError(f"anc sweep: {err}") from None
     with sweep_progress(quiet, len(runs)) as progress:
         summary = run_sweep(runs, held_out or [], draws, workers, scheduler, progress)

@@ -4,7 +4,8 @@
 imported, so ``gym.make("anc/CoconutDance-v0", trace="traces/low.h5")`` works after
 ``import anc_cli``. Gymnasium is imported here and nowhere else.
 
-May import: the leaves, :mod:`anc_cli.sim`, :mod:`anc_cli.store` and :mod:`anc_cli.view`.
+May import: the leaves, :mod:`anc_cli.sim`, :mod:`anc_cli.store`, :mod:`anc_cli.view` and
+:mod:`anc_cli.stages`.
 """
 
 from __future__ import annotations

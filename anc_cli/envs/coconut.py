@@ -39,6 +39,7 @@ from anc_cli.sim.episode import Episode
 from anc_cli.sim.game import EpisodeResult
 from anc_cli.sim.trace import Trace, TracePlayer
 from anc_cli.sim.world import World
+from anc_cli.stages.partners import trace_set
 from anc_cli.store.trace import read_trace
 from anc_cli.store.world import world_from
 from anc_cli.view.canvas import draw_scene, plain_text
@@ -148,16 +149,12 @@ class CoconutDanceEnv(gym.Env):
 
 
 def _traces_of(path: Path) -> list[Trace]:
-    """A trace file's trace, or a folder's traces in name order (ValueError for neither)."""
-    if path.is_dir():
-        files = sorted(path.glob("*.h5"))
-        if not files:
-            raise ValueError(f"{path}: a folder with no .h5 traces in it")
-        traces = [read_trace(f) for f in files]
-        if any(t.world != traces[0].world for t in traces[1:]):
-            raise ValueError(f"{path}: its traces were recorded in different worlds")
-        return traces
-    if not path.is_file():
+    """A trace file's trace, or a folder's traces in name order, as ``anc``'s ``--trace``
+    names them (:func:`anc_cli.stages.partners.trace_set`); ValueError for neither."""
+    if not path.exists():
         raise ValueError(f"trace {str(path)!r}: neither a trace file, a folder of traces nor "
                          f"a bot kind ({', '.join(sorted(BOTS))})")
-    return [read_trace(path)]
+    traces = [read_trace(f) for f in trace_set([path])]
+    if any(t.world != traces[0].world for t in traces[1:]):
+        raise ValueError(f"{path}: its traces were recorded in different worlds")
+    return traces

@@ -84,6 +84,16 @@ class ClimbState:
         state.parent_score = state.history_score[0]
         return state
 
+    def accept(self, candidate: Candidate, evaluation: Evaluation, score: float,
+               cfg: EvolveConfig) -> None:
+        """``candidate`` (which scored ``score``) is the new parent."""
+        self.parent = candidate.genes
+        self.parent_fitness = evaluation.fitness
+        self.parent_score, self.parent_samples = score, 1
+        self.parent_index = candidate.index
+        self.accepted += 1
+        self.keep(candidate.index, evaluation, cfg)
+
     def keep(self, index: int, evaluation: Evaluation, cfg: EvolveConfig) -> None:
         """Add accepted evaluation ``index`` to the history."""
         self.history_evaluation.append(index)
@@ -114,6 +124,7 @@ class Strategy(Protocol):
 
     cfg: EvolveConfig
     state: ClimbState
+    lookahead: bool  # whether generations may be asked ahead of the results of the last
 
     def ask(self, ahead: int = 0) -> list[Candidate]: ...
 
@@ -122,6 +133,8 @@ class Strategy(Protocol):
 
 class HillClimber:
     """(1 + lambda) mutation-selection with ask/tell over a :class:`ClimbState`."""
+
+    lookahead = True  # a guess of the next generation holds while the parent is kept
 
     def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int,
                  widths: np.ndarray) -> None:
@@ -158,12 +171,7 @@ class HillClimber:
         score = results[best].score(self.cfg)
         if score < state.parent_score:
             return False
-        state.parent = candidates[best].genes
-        state.parent_fitness = results[best].fitness
-        state.parent_score, state.parent_samples = score, 1
-        state.parent_index = candidates[best].index
-        state.accepted += 1
-        state.keep(candidates[best].index, results[best], self.cfg)
+        state.accept(candidates[best], results[best], score, self.cfg)
         return True
 
 

@@ -18,7 +18,6 @@ is dropped, one already playing runs to its end on its worker and is thrown away
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import uuid
 from concurrent.futures import CancelledError
@@ -29,8 +28,8 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from anc_cli.builds import builds, mismatches
 from anc_cli.evolve.climber import Candidate
-from anc_cli.evolve.driver import ClusterError, ClusterLost
-from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled
+from anc_cli.evolve.driver import ClusterError, ClusterLost, Running, play_candidate
+from anc_cli.evolve.fitness import Evaluation, Problem
 
 CONNECT_TIMEOUT_S = 10.0  # for the scheduler to answer
 WORKERS_TIMEOUT_S = 60.0  # for a first worker to join it
@@ -101,8 +100,7 @@ def _problem_on_worker(name: str) -> Problem:
 
 def play_on_worker(name: str, candidate: Candidate, partner: int) -> Evaluation:
     """A candidate's game with ``partner``, on a worker, against the problem it keeps."""
-    game = evaluate_game(_problem_on_worker(name), candidate.genes, candidate.noise, partner)
-    return dataclasses.replace(game, index=candidate.index)
+    return play_candidate(_problem_on_worker(name), candidate, partner)
 
 
 class ClusterEvaluator:
@@ -145,23 +143,13 @@ class ClusterEvaluator:
         self.close()
 
 
-class ClusterRunning:
-    """One generation's games on the cluster; :meth:`results` waits for them, in order."""
+class ClusterRunning(Running):
+    """One generation's games on the cluster: :class:`Running`, its futures Dask's."""
 
-    def __init__(self, problem: Problem, candidates: list[Candidate], futures: list) -> None:
-        self.problem, self.candidates, self.futures = problem, candidates, futures
-
-    def results(self) -> list[Evaluation]:
-        partners = self.problem.partners
+    def _games(self) -> list[Evaluation]:
         try:
-            games = [future.result() for future in self.futures]
+            return [future.result() for future in self.futures]
         except CancelledError as err:  # every future is cancelled when the scheduler goes
             raise ClusterLost(f"lost the Dask scheduler ({_first_line(err)})") from None
         except KilledWorker as err:  # a game that killed every worker it was given to
             raise ClusterError(f"a game's workers all died ({_first_line(err)})") from None
-        return [pooled(games[start:start + partners])
-                for start in range(0, len(games), partners)]
-
-    def cancel(self) -> None:
-        for future in self.futures:
-            future.cancel()

@@ -40,18 +40,13 @@ def default_population(genes: int) -> int:
 
 class _GenerationNormals:
     """pycma's ``randn``: standard normals of shape ``(rows, columns)`` from the stream of
-    the generation being asked (set :attr:`generation` before each ask)."""
+    the generation being asked (:meth:`start` it before each ask)."""
 
     def __init__(self, seed: int) -> None:
         self.seed, self._rng = seed, None
 
-    @property
-    def generation(self) -> int:
-        raise AttributeError("write-only")
-
-    @generation.setter
-    def generation(self, value: int) -> None:
-        self._rng = run_stream(self.seed, "cma", value)
+    def start(self, generation: int) -> None:
+        self._rng = run_stream(self.seed, "cma", generation)
 
     def __call__(self, *shape: int) -> np.ndarray:
         if self._rng is None:
@@ -94,7 +89,7 @@ class CMAStrategy:
             self._es.tell(solutions, [-s for s in told])
 
     def _ask_generation(self, generation: int) -> list[np.ndarray]:
-        self._normals.generation = generation
+        self._normals.start(generation)
         return [np.asarray(x, dtype=float) for x in self._es.ask()]
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
@@ -120,10 +115,5 @@ class CMAStrategy:
         best = max(range(len(results)), key=lambda k: (scores[k], -k))
         if scores[best] < state.parent_score:
             return False
-        state.parent = candidates[best].genes
-        state.parent_fitness = results[best].fitness
-        state.parent_score, state.parent_samples = scores[best], 1
-        state.parent_index = candidates[best].index
-        state.accepted += 1
-        state.keep(candidates[best].index, results[best], self.cfg)
+        state.accept(candidates[best], results[best], scores[best], self.cfg)
         return True

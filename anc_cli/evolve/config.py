@@ -16,8 +16,8 @@ from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 COMPARES = ("mean", "stored")
 SELECTIONS = ("rise", "fitness")
 WIN_HEIGHTS = ("ball", "exit")
-POOL_SCORES = ("mean", "min", "q25")
-STRATEGIES = ("hill", "cma")  # how the games against several partners score together
+POOL_SCORES = ("mean", "min", "q25")  # how the games against several partners score together
+STRATEGIES = ("hill", "cma")  # the paper's climber, or CMA-ES
 
 
 @dataclass(frozen=True)

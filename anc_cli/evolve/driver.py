@@ -94,13 +94,19 @@ class Running:
     def results(self) -> list[Evaluation]:
         partners = self.problem.partners
         if self.futures is None:
-            return [pooled([_evaluated(self.problem, c, k) for k in range(partners)])
+            return [pooled([play_candidate(self.problem, c, k) for k in range(partners)])
                     for c in self.candidates]
+        games = self._games()
+        return [pooled(games[start:start + partners])
+                for start in range(0, len(games), partners)]
+
+    def _games(self) -> list[Evaluation]:
+        """Every started game's result, in submission order (candidate by candidate, partner
+        by partner)."""
         games = [f.result() for f in self.futures]
         if any(g is None for g in games):
             raise RuntimeError("a game still wanted was abandoned")  # a bug, never bad input
-        return [pooled(games[start:start + partners])
-                for start in range(0, len(games), partners)]
+        return games
 
     def cancel(self) -> None:
         """Not wanted any more: games not started are dropped (started ones are abandoned by
@@ -144,8 +150,8 @@ def die_with(parent: int) -> None:
         os._exit(1)
 
 
-def _evaluated(problem: Problem, candidate: Candidate, partner: int,
-               on_tick=None) -> Evaluation:
+def play_candidate(problem: Problem, candidate: Candidate, partner: int,
+                   on_tick=None) -> Evaluation:
     """A candidate's game with ``partner``, under its noise, labelled with its own index."""
     game = evaluate_game(problem, candidate.genes, candidate.noise, partner, on_tick)
     return dataclasses.replace(game, index=candidate.index)
@@ -163,7 +169,7 @@ def _evaluate_in_worker(candidate: Candidate, partner: int) -> Evaluation | None
             raise Superseded
 
     try:
-        return _evaluated(_WORKER_PROBLEM, candidate, partner, still_wanted)
+        return play_candidate(_WORKER_PROBLEM, candidate, partner, still_wanted)
     except Superseded:
         return None
 
@@ -183,7 +189,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
     replays_parent = climber.cfg.replays_parent
     ahead = depth(evaluator.workers,
                   (climber.cfg.children + replays_parent) * evaluator.problem.partners)
-    if not getattr(climber, "lookahead", True):  # (cma) each generation needs the last's scores
+    if not climber.lookahead:  # (cma) each generation is made from the last one's scores
         ahead = 1
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
     evaluator.supersede(climber.state.accepted)  # a resumed run starts at its own parent

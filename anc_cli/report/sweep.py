@@ -23,9 +23,10 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
+from anc_cli.report.collect import Trajectory
 from anc_cli.report.findings import MARKEDLY_LESS
 from anc_cli.seeding import report_stream
-from anc_cli.stages.analysis import behaviour_figures
+from anc_cli.stages.sweep import held_out_path, is_run_path, replay_path
 from anc_cli.store.format import Artefact, ArtefactError, read_artefact
 
 ALPHA = 0.05  # a finding holds across seeds when its test's p is below this
@@ -67,7 +68,7 @@ def is_sweep(folder: Path) -> bool:
 
 
 def _runs_in(folder: Path) -> list[Path]:
-    return sorted(p for p in folder.rglob("seed-*.h5") if p.stem.removeprefix("seed-").isdigit())
+    return sorted(p for p in folder.rglob("seed-*.h5") if is_run_path(p))
 
 
 def groups(folder: Path) -> list[Group]:
@@ -84,7 +85,7 @@ def groups(folder: Path) -> list[Group]:
                                               values={m: [] for m in MEASURES}))
         if config != group.config or _trace_stem(run) != group.trace:
             raise ArtefactError(path, f"is not of the setting of the other runs in {where}")
-        if not run.meta.get("done") or not path.with_suffix(".replay.h5").exists():
+        if not run.meta.get("done") or not replay_path(path).exists():
             group.unfinished += 1
             continue
         group.seeds.append(run.seed)
@@ -98,10 +99,9 @@ def _trace_stem(run: Artefact) -> str:
 
 
 def _measures(path: Path, run: Artefact) -> dict[str, float | None]:
-    played = read_artefact(path.with_suffix(".replay.h5"), "trajectory")
-    replay = dict(played.summary, **behaviour_figures(  # from its ticks, as the pipeline's
-        played.datasets, played.summary.get("release_tick") or 0))
-    held_out = path.with_suffix(".held-out.h5")
+    replay = Trajectory(read_artefact(replay_path(path), "trajectory"), _trace_stem(run),
+                        "anc").figures  # from its ticks, as the pipeline's report reads it
+    held_out = held_out_path(path)
     first_win = run.summary.get("first_win_evaluation")
     draws = replay.get("fresh_draws") or 0
     return {

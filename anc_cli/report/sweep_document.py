@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 from anc_cli.atomic import atomic_path, write_text
 from anc_cli.report.sweep import MEASURES, Group, groups, statistics
-from anc_cli.report.table import verdict
+from anc_cli.report.table import md, verdict
 from anc_cli.store.format import ArtefactError
 
 FIGURE = "sweep-measures.png"
@@ -130,9 +130,8 @@ def markdown(made: SweepReport) -> str:
 def _md_table(head: list[str], rows: list[list[str]]) -> list[str]:
     if not rows:
         return []
-    cell = lambda text: str(text).replace("|", "\\|")  # noqa: E731
     return ["| " + " | ".join(head) + " |", "|" + "---|" * len(head),
-            *("| " + " | ".join(cell(c) for c in row) + " |" for row in rows), ""]
+            *("| " + " | ".join(md(c) for c in row) + " |" for row in rows), ""]
 
 
 def page(made: SweepReport) -> str:

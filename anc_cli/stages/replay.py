@@ -35,6 +35,7 @@ from anc_cli.stages.analysis import behaviour_figures
 from anc_cli.store.evolution import EvolutionRecord, read_evolution
 from anc_cli.store.format import ArtefactError, InputRef, input_ref
 from anc_cli.store.trace import read_trace
+from anc_cli.store.trajectory import write_trajectory
 from anc_cli.store.weights import load_brain
 
 
@@ -99,6 +100,12 @@ class ReplayResult:
     inputs: list[InputRef]
     config: dict[str, Any] | None = None
     extra_summary: dict[str, Any] | None = None  # what the artefact stores beyond the episode
+
+    def write(self, path: Path) -> Path:
+        """The replay as a ``trajectory`` artefact at ``path``."""
+        return write_trajectory(path, self.recorder.arrays(), self.result, self.trace,
+                                self.name, seed=self.seed, inputs=self.inputs,
+                                extra_config=self.config, extra_summary=self.extra_summary)
 
 
 def fresh_figures(problem: Problem, genes: np.ndarray, draws: int,

@@ -40,9 +40,8 @@ from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import play_set, set_inputs, trace_set
 from anc_cli.stages.replay import replay_evolved
 from anc_cli.store.evolution import read_evolution
-from anc_cli.store.format import read_artefact
+from anc_cli.store.format import read_artefact, read_header
 from anc_cli.store.partners import write_partners
-from anc_cli.store.trajectory import write_trajectory
 
 Setting = tuple[tuple[str, Any], ...]  # (option name, value) pairs, in the grid's order
 PROGRESS_EVERY_S = 0.5  # between a run's progress reports
@@ -103,6 +102,27 @@ def _typed(name: str, kind: type, text: str) -> Any:
 KIND_NAMES = {bool: "true or false", int: "a whole number", float: "a number", str: "a word"}
 
 
+def run_path(folder: Path, seed: int) -> Path:
+    """Where the run of ``seed`` keeps its evolution artefact in a setting's ``folder``."""
+    return folder / f"seed-{seed}.h5"
+
+
+def is_run_path(path: Path) -> bool:
+    """Whether ``path`` is a run's evolution artefact (not its replay or held-out games)."""
+    seed = path.stem.removeprefix("seed-")
+    return path.suffix == ".h5" and seed != path.stem and seed.isdigit()
+
+
+def replay_path(out: Path) -> Path:
+    """A run's replay of its best, beside its evolution artefact ``out``."""
+    return out.with_suffix(".replay.h5")
+
+
+def held_out_path(out: Path) -> Path:
+    """A run's games against the held-out partners, beside its evolution artefact."""
+    return out.with_suffix(".held-out.h5")
+
+
 def label(setting: Setting) -> str:
     """A setting's folder name: ``effort-cost=0.02,children=2`` (empty for no grid)."""
     return ",".join(f"{name}={value}" for name, value in setting)
@@ -123,11 +143,11 @@ class SweepRun:
 
     @property
     def replay(self) -> Path:
-        return self.out.with_suffix(".replay.h5")
+        return replay_path(self.out)
 
     @property
     def held_out(self) -> Path:
-        return self.out.with_suffix(".held-out.h5")
+        return held_out_path(self.out)
 
 
 def plan(base: EvolveRequest, seeds: tuple[int, ...], grid: list[Setting],
@@ -140,7 +160,7 @@ def plan(base: EvolveRequest, seeds: tuple[int, ...], grid: list[Setting],
         folder = out_dir / label(setting) if setting else out_dir
         for seed in seeds:
             request = dataclasses.replace(base, seed=seed, evolve=evolve, controller=controller,
-                                          out=folder / f"seed-{seed}.h5", resume=True)
+                                          out=run_path(folder, seed), resume=True)
             runs.append(SweepRun(setting, seed, request))
     return runs
 
@@ -187,10 +207,7 @@ def finish_run(run: SweepRun, held_out: tuple[Path, ...], draws: int, report: Re
                                   "best_fitness": state.parent_fitness})
 
     summary = evolve_experiment(run.request, progress, client, cluster_workers)
-    played = replay_evolved(run.out, draws=draws)
-    write_trajectory(run.replay, played.recorder.arrays(), played.result, played.trace,
-                     played.name, seed=played.seed, inputs=played.inputs,
-                     extra_config=played.config, extra_summary=played.extra_summary)
+    replay_evolved(run.out, draws=draws).write(run.replay)
     if held_out:
         games = play_set(held_out, run.out, draws=0)
         write_partners(run.held_out, games, set_inputs(held_out, run.out))
@@ -201,16 +218,16 @@ def finish_run(run: SweepRun, held_out: tuple[Path, ...], draws: int, report: Re
 
 def figures_of(run: SweepRun, summary: dict[str, Any] | None = None) -> dict[str, Any]:
     """A run's headline figures, from its evolution's ``summary`` (read from its artefact if
-    not given) and its replays' files."""
-    summary = read_artefact(run.out).summary if summary is None else summary
+    not given) and its replays' files (their headers: :func:`status` has read them whole)."""
+    summary = read_header(run.out)["summary"] if summary is None else summary
     figures = {"out": str(run.out), "seed": run.seed, "setting": label(run.setting),
                "best_fitness": summary["best_fitness"], "won": summary["won"],
                "evaluations": summary["evaluations"],
                "first_win_evaluation": summary["first_win_evaluation"],
-               "fresh_wins": read_artefact(run.replay).summary.get("fresh_wins"),
+               "fresh_wins": read_header(run.replay)["summary"].get("fresh_wins"),
                "warnings": summary.get("warnings", [])}
     if run.held_out.exists():
-        figures["held_out_win_rate"] = read_artefact(run.held_out).summary["win_rate"]
+        figures["held_out_win_rate"] = read_header(run.held_out)["summary"]["win_rate"]
     return figures
 
 
