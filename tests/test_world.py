@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from anc_cli.config import WorldConfig
-from anc_cli.sim.wall import HumanAction
+from anc_cli.sim.wall import HumanAction, foot_force
 from anc_cli.sim.waveform import bump, wave_table
 from anc_cli.sim.world import World
 
@@ -162,18 +162,37 @@ def test_dropped_ball_loses():
 
 
 def test_the_foot_is_read_and_pushed_as_its_properties_would():
-    """Foot.velocity_x and Foot.push call chipmunk directly: the same doubles as pymunk's
-    ``foot.velocity.x`` and ``foot.force``, in a game where the foot moves."""
-    world = World(WorldConfig())
+    """Foot.velocity_x and Foot.push_damped call chipmunk directly: the same doubles as
+    pymunk's ``foot.velocity.x`` and ``foot.force = (foot_force(...), 0)``, in a game where the
+    foot moves."""
+    cfg = WorldConfig()
+    world = World(cfg)
     for tick in range(40):
+        base_vx = -cfg.wall_speed if tick < 20 else cfg.wall_speed
         world.step(np.full(16, 0.5), HumanAction(move=-1 if tick < 20 else 1))
         foot = world.foot
         assert foot.velocity_x() == foot.foot.velocity.x
         assert foot.base_x() == foot.base.position.x
         assert world.ball_height() == world.ball_position()[1]
-        foot.push(-3.25 - tick)
-        assert tuple(foot.foot.force) == (-3.25 - tick, 0.0)
+        foot.push_damped(-cfg.foot_force, cfg.foot_damping, base_vx)
+        expected = foot_force(foot.foot.velocity.x, base_vx, cfg)
+        assert tuple(foot.foot.force) == (expected, 0.0)
     assert world.foot.velocity_x() != 0.0
+
+
+def test_the_muscles_phases_are_written_as_their_property_would():
+    """Chain.set_targets writes each changed phase through chipmunk: GearJoint.phase reads back
+    the doubles asked for, on both chains, over postures that change some joints and not
+    others."""
+    world, draw = World(WorldConfig()), np.random.default_rng(3)
+    for _ in range(30):
+        for chain in (world.robot, world.wall):
+            targets = draw.uniform(-0.3, 0.3, len(chain.muscles))
+            targets[::3] = 0.1  # these joints keep their phase from tick to tick
+            chain.set_targets(targets)
+            phases = [muscle.phase for muscle in chain.muscles]
+            assert phases == (-chain.facing * targets).tolist()
+        world.step(np.full(16, 0.5))
 
 
 def test_readings_worked_in_place_are_the_plain_formulas_doubles():

@@ -28,6 +28,9 @@ ROBOT_GROUP, WALL_GROUP = 1, 2
 # properties)
 _GET_VELOCITY, _SET_FORCE = _chipmunk.cpBodyGetVelocity, _chipmunk.cpBodySetForce
 _GET_POSITION = _chipmunk.cpBodyGetPosition
+# and GearJoint.phase's: a changed posture writes 16 phases, and pymunk's attribute hook and
+# property around each were 24 us of a tick that changes them (tests/test_world.py checks it)
+_SET_PHASE = _chipmunk.cpGearJointSetPhase
 
 
 @dataclass
@@ -47,6 +50,7 @@ class Chain:
 
     def __post_init__(self) -> None:
         self.written = np.zeros(len(self.muscles), dtype=np.int64)  # a new GearJoint's phase
+        self._phases = [muscle._constraint for muscle in self.muscles]  # their cpConstraints
 
     def set_targets(self, targets_rad: np.ndarray) -> None:
         """Drive each joint toward its target relative angle (radians, positive toward partner).
@@ -57,9 +61,9 @@ class Chain:
         bits = phases.view(np.int64)
         changed = np.flatnonzero(bits != self.written).tolist()
         if changed:
-            values = phases.tolist()
-            for joint in changed:
-                self.muscles[joint].phase = values[joint]
+            values, handles = phases.tolist(), self._phases
+            for joint in changed:  # self.muscles[joint].phase = values[joint]
+                _SET_PHASE(handles[joint], values[joint])
             self.written = bits.copy()
 
     def joint_angles(self) -> np.ndarray:
@@ -162,11 +166,6 @@ class Foot:
     def __post_init__(self) -> None:
         self._handle, self._base = self.foot._body, self.base._body  # their cpBodies
 
-    def push(self, force_x: float) -> None:
-        """Apply a horizontal force (N) to the foot for the next physics step (pymunk clears a
-        body's force after every step): ``foot.force = (force_x, 0)``."""
-        _SET_FORCE(self._handle, (force_x, 0.0))
-
     def base_x(self) -> float:
         """The base's x, m: ``base.position.x``."""
         return _GET_POSITION(self._base).x
@@ -174,6 +173,14 @@ class Foot:
     def velocity_x(self) -> float:
         """The foot's horizontal velocity, m/s: ``foot.velocity.x``."""
         return _GET_VELOCITY(self._handle).x
+
+    def push_damped(self, force: float, damping: float, base_vx: float) -> None:
+        """Set the foot's horizontal force for the next physics step (pymunk clears a body's
+        force after every step) to ``force - damping * (velocity_x() - base_vx)`` N:
+        ``foot.force = (sim.wall.foot_force(...), 0)``, whose constant is ``-force``, in one
+        call (the world pushes before each of a tick's 12 steps)."""
+        handle = self._handle
+        _SET_FORCE(handle, (force - damping * (_GET_VELOCITY(handle).x - base_vx), 0.0))
 
 
 class PoseReader:

@@ -34,7 +34,6 @@ from anc_cli.sim.wall import (
     Bulge,
     HumanAction,
     base_velocity,
-    foot_force,
     lowest_center,
 )
 
@@ -96,10 +95,10 @@ class World:
         if base_vx != self._base_vx:
             foot.base.velocity = (base_vx, 0.0)
             self._base_vx = base_vx
-        cfg, step, dt = self.cfg, self.space.step, self._dt
-        push, velocity_x = foot.push, foot.velocity_x
-        for _ in range(cfg.substeps):
-            push(foot_force(velocity_x(), base_vx, cfg))
+        step, dt, push = self.space.step, self._dt, foot.push_damped
+        force, damping = -self.cfg.foot_force, self.cfg.foot_damping  # foot_force's terms
+        for _ in range(self.cfg.substeps):
+            push(force, damping, base_vx)  # foot_force(foot.velocity_x(), base_vx, cfg)
             step(dt)
         self.tick += 1
         if self.released and self.outcome is None:
