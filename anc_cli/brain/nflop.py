@@ -225,6 +225,8 @@ class NFlop:
         self.cfg = cfg
         self.input_weights = input_weights
         self.values = [0.5] * cfg.n  # the neuron outputs, as Python floats
+        self._k = [cfg.k_at(cycle_tick) for cycle_tick in range(cfg.period)]  # K by cycle tick
+        self._checked: NoiseStream | None = None  # the stream whose scale was checked
         self.tick = 0
         self.state = -1
         self.settled = False
@@ -251,16 +253,26 @@ class NFlop:
         """Advance one tick with the outside ``inputs`` (the neuron noise from ``noise``, a
         Generator or a :class:`NoiseStream`: the same numbers); True when it completed a cycle
         and latched a new state."""
-        cycle_tick = self.tick % self.cfg.period
+        cfg = self.cfg
+        cycle_tick = self.tick % cfg.period
         drive = self.drive(inputs).tolist()
-        self.values = advance_scalar(self.cfg, self.values, self.cfg.k_at(cycle_tick), drive,
-                                     tick_kicks(self.cfg, noise))
+        self.values = advance_scalar(cfg, self.values, self._k[cycle_tick], drive,
+                                     self._kicks(noise))
         self.tick += 1
-        self.cycle_end = cycle_tick == self.cfg.period - 1
+        self.cycle_end = cycle_tick == cfg.period - 1
         if self.cycle_end:
             winner, settled = winner_of(self.outputs)
             self.state, self.settled = int(winner), bool(settled)
         return self.cycle_end
+
+    def _kicks(self, noise: np.random.Generator | NoiseStream) -> list[float]:
+        """This tick's kicks (:func:`tick_kicks`), a stream's scale checked once, not every
+        tick."""
+        if noise is self._checked:
+            return noise.take(self.cfg.substeps * self.cfg.n)
+        if isinstance(noise, NoiseStream):
+            self._checked = noise
+        return tick_kicks(self.cfg, noise)
 
     def step(self, inputs: np.ndarray | float,
              noise: np.random.Generator | NoiseStream) -> NFlopTick:
