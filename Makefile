@@ -177,18 +177,26 @@ $(ART)/replay-%-wave.h5: traces/%.h5 $(STAMP)
 
 install: $(STAMP)
 
+# every locked file, hash-checked (a file that is not the locked one is refused), then the
+# package itself on top of them with nothing more; pip check: the set is complete
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --disable-pip-version-check -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m pip install -q --disable-pip-version-check --require-hashes --no-deps \
+		-r constraints.txt
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
+	$(BIN)/python -m pip check
 	touch $@
 
 # re-resolve pyproject.toml's ranges in a fresh venv and pin what they give (newer numpy,
 # scipy or pymunk may change bits: run `make golden` and the tests after it, and say why)
+# scripts/lock.py writes each pin with the sha256 of the file pip picks on this kind of machine
 lock:
 	rm -rf .lock-venv && $(PYTHON) -m venv .lock-venv
 	.lock-venv/bin/python -m pip install -q --disable-pip-version-check -e '.[dev]'
-	head -3 constraints.txt > constraints.new
-	.lock-venv/bin/python -m pip freeze --exclude-editable >> constraints.new
+	.lock-venv/bin/python -m pip freeze --exclude-editable > .lock-venv/pins.txt
+	.lock-venv/bin/python -m pip install -q --disable-pip-version-check --dry-run \
+		--ignore-installed --no-deps -r .lock-venv/pins.txt --report .lock-venv/report.json
+	$(PYTHON) scripts/lock.py .lock-venv/report.json constraints.txt > constraints.new
 	mv constraints.new constraints.txt && rm -rf .lock-venv
 
 test: install
