@@ -645,6 +645,31 @@ def test_the_initiator_gene_is_evolved_stored_and_replayed(runner, short_trace, 
     assert "another controller config" in line and out.read_bytes() == before
 
 
+def test_the_ball_weight_is_set_stored_and_replayed(runner, short_trace, tmp_path):
+    """--ball-weight sets the 5-flop's weight from presence (fixed, or the initiator gene's
+    start): the artefact's controller config holds it, the replay plays with it (the stored
+    fitness again), resuming with another weight is refused, and a negative one is one line."""
+    fixed, gene = tmp_path / "fixed.h5", tmp_path / "gene.h5"
+    for out, extra in ((fixed, ()), (gene, ("--initiator-gene",))):
+        result = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "6",
+                                                "--workers", "1", "--ball-weight", "0",
+                                                *extra))
+        assert result.exit_code == 0, result.output
+        record = read_evolution(out)
+        assert record.controller.ball_weight == 0.0
+        replayed = json.loads(runner.invoke(app, ["replay", str(out), "--json"]).stdout)
+        assert replayed["fitness"] == replayed["stored_fitness"]
+    assert read_evolution(gene).initial[-1] == 0.0
+    before = fixed.read_bytes()
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, fixed, "--evaluations",
+                                                         "7", "--resume")))
+    assert "another controller config" in line and fixed.read_bytes() == before
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "n.h5",
+                                                         "--evaluations", "2",
+                                                         "--ball-weight", "-1")))
+    assert "--ball-weight" in line and not (tmp_path / "n.h5").exists()
+
+
 def test_the_gene_layout_is_read_from_the_run_not_rebuilt_from_defaults(runner, short_trace,
                                                                          tmp_path):
     """A wave net with 7 hidden units (not genome's default 9) gives 16 x 3 + 16 x 7 = 160

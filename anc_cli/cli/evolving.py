@@ -94,6 +94,11 @@ def evolve(
         "--initiator-gene", help="Also evolve the 5-flop's ball weight (presence -> state 3, "
         "the wave's initiator) from its fixed value: 193 genes, an extension of SPEC's 192.")]
     = False,
+    ball_weight: Annotated[float, typer.Option(
+        "--ball-weight", min=0.0, help="The 5-flop's ball weight: presence p into its wave "
+        "neuron (state 3), or, with --initiator-gene, that gene's starting value. 0 leaves "
+        "the wave's start to the touch gene and the default mode's own cycles.")]
+    = ControllerConfig.ball_weight,
     touch_gene: Annotated[bool, typer.Option(
         "--touch-gene", help="Also evolve a threshold on the summed touch readings that drives "
         "the wave's initiator (a ball pressed into the body reads more than a pinned one): the "
@@ -156,7 +161,8 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
         traces=trace_set(p["trace"]), weights_dir=p["weights_dir"], out=p["out"],
         seed=p["seed"], workers=p["workers"], scheduler=p["scheduler"],
         evolve=_evolve_config(command, **{name: p[name] for name in EVOLVE_OPTIONS}),
-        controller=ControllerConfig(initiator_gene=p["initiator_gene"],
+        controller=ControllerConfig(ball_weight=p["ball_weight"],
+                                    initiator_gene=p["initiator_gene"],
                                     touch_gene=p["touch_gene"],
                                     latch_weight=p["latch_weight"]),
         stop=stop, resume=p["resume"], checkpoint_every_s=p["checkpoint_seconds"])
