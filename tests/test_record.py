@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import pty
+import re
 import select
 import signal
 import sys
@@ -139,13 +140,6 @@ class Pty:
                 except OSError:
                     return
 
-    def hold(self, key: bytes, seconds: float) -> None:
-        """Hold a key as a terminal's autorepeat sends it: every 33 ms."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            os.write(self.fd, key)
-            self.pump(0.033)
-
     def finish(self, timeout: float = 20.0) -> int:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
@@ -170,16 +164,40 @@ def wait_for(term: Pty, text: str, seconds: float = 20.0) -> None:
         term.pump(0.05)
 
 
+GAME_TIME = re.compile(rb"t +([0-9]+\.[0-9]) / ")  # the status line's game clock, s
+
+
+def game_seconds(term: Pty) -> float:
+    """The game time the recorder last showed, s (0 before its first status line)."""
+    shown = GAME_TIME.findall(term.screen)
+    return float(shown[-1]) if shown else 0.0
+
+
+def play_for(term: Pty, seconds: float, key: bytes | None = None, limit: float = 60.0) -> None:
+    """Let ``seconds`` of the game's own time pass, as its status line counts them, sending
+    ``key`` as a terminal's autorepeat does (every 33 ms) if given: driven by the game's
+    ticks, a stalled recorder or a slow machine stretches the wait instead of cutting the
+    hold short. ``limit`` wall seconds at most."""
+    start, end = game_seconds(term), time.monotonic() + limit
+    while game_seconds(term) < start + seconds - 1e-9:
+        assert time.monotonic() < end, f"the game clock stopped at {game_seconds(term)} s"
+        if key is not None:
+            os.write(term.fd, key)
+        term.pump(0.033)
+
+
 def test_a_game_played_in_a_pty_is_recorded_and_replays_exactly(tmp_path, runner):
     out = tmp_path / "mine.h5"
-    term = Pty([str(ANC), "record", "--seconds", "30", "--out", str(out), "--json"])
+    # a key stays held 0.4 s after its last repeat: the test process may stall that long
+    term = Pty([str(ANC), "record", "--seconds", "30", "--out", str(out), "--json",
+                "--repeat-hold", "0.4"])
     wait_for(term, "press space")
-    term.hold(LEFT, 1.2)  # move the wall in
-    term.pump(0.8)
+    play_for(term, 1.2, LEFT)  # move the wall in, for 1.2 s of game time
+    play_for(term, 0.8)
     os.write(term.fd, b" ")  # release the ball
-    term.pump(0.8)
-    term.hold(UP, 1.0)  # roll the bulge up
-    term.pump(0.3)
+    play_for(term, 0.8)
+    play_for(term, 1.0, UP)  # roll the bulge up
+    play_for(term, 0.6)
     os.write(term.fd, b"q")
     assert term.finish() == 0, term.screen.decode(errors="replace")[-2000:]
     assert term.restored()
@@ -191,8 +209,8 @@ def test_a_game_played_in_a_pty_is_recorded_and_replays_exactly(tmp_path, runner
     move, bend = trace["actions/move"], trace["actions/bend"]
     release = trace.meta["release_tick"]
     left, up = np.flatnonzero(move == -1), np.flatnonzero(bend == 1)
-    assert 60 <= len(left) <= 100  # 1.2 s held, + the release gap; at 60 Hz
-    assert 50 <= len(up) <= 80
+    # 1.2 s and 1.0 s of game time at 60 Hz (the clock shown to 0.1 s), + the 0.4 s tail
+    assert 66 <= len(left) <= 72 + 6 + 24 and 54 <= len(up) <= 60 + 6 + 24
     assert left[-1] < release < up[0]  # in the order sent
     assert np.all(move[left[0]:left[-1] + 1] == -1) and np.all(bend[up[0]:up[-1] + 1] == 1)
     assert not np.any(move == 1) and not np.any(bend == -1)
@@ -287,9 +305,9 @@ def test_a_game_beside_an_evolved_robot_replays_exactly(tmp_path, runner):
     term = Pty([str(ANC), "record", "--controller", str(evolved), "--seconds", "6", "--out",
                 str(out), "--json"])
     wait_for(term, "press space")
-    term.hold(LEFT, 0.6)
+    play_for(term, 0.6, LEFT)
     os.write(term.fd, b" ")  # release the ball
-    term.pump(1.5)
+    play_for(term, 1.5)
     os.write(term.fd, b"q")
     assert term.finish() == 0, term.screen.decode(errors="replace")[-2000:]
     screen = term.screen.decode(errors="replace")
