@@ -197,11 +197,13 @@ def test_the_muscles_phases_are_written_as_their_property_would():
 
 def test_readings_worked_in_place_are_the_plain_formulas_doubles():
     """readings_of against clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1) on the
-    sensor_points of 2,000 random postures and balls, compared with ==."""
+    sensor_points of 2,000 random postures and balls, for a robot facing either way, compared
+    with ==."""
     from anc_cli.sim.sensors import local_offsets, readings_of, sensor_points
 
-    offsets, draw = local_offsets(CFG, +1), np.random.default_rng(8)
+    draw = np.random.default_rng(8)
     for case in range(2000):
+        offsets = local_offsets(CFG, (+1, -1)[case % 2])
         poses = np.column_stack([draw.normal(0.0, 0.05, 16), draw.uniform(0.0, 0.8, 16),
                                  draw.normal(0.0, 0.5, 16)])
         ball = np.array([draw.normal(0.05, 0.05), draw.uniform(0.0, 0.8)])

@@ -39,13 +39,25 @@ def _coordinates(poses: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np
 def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, ball_radius: float,
                 sensor_range: float) -> np.ndarray:
     """Sensor readings in [0, 1], shape (3n,), of segments at ``poses`` (n, 3): 1 in contact, 0
-    farther than ``sensor_range``. The points are :func:`sensor_points`', computed by the same
-    operations but not stacked, and the rest is worked in place (fewer numpy calls a tick:
-    the same doubles as ``clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1)``)."""
-    x, y = _coordinates(poses, offsets)
-    x -= ball_xy[0]
-    y -= ball_xy[1]
-    reading = np.hypot(x, y, out=x)
+    farther than ``sensor_range``.
+
+    The points are :func:`sensor_points`' by the same operations, x and y worked as one (2, n, 3)
+    array: ``x = (px + cos * across) + (-sin) * along`` is ``(px + cos * across) - sin *
+    along`` to the bit (``-(s * l)`` is ``(-s) * l``, and ``a - b`` is ``a + (-b)``); the
+    offsets' ``across`` is one number, the same for a segment's three sensors. The rest is
+    worked in place: fewer numpy calls a tick, the same doubles as ``clip(1 - (hypot(x - bx,
+    y - by) - r) / range, 0, 1)``."""
+    across, along, angle = float(offsets[0, 0]), offsets[:, 1], poses[:, 2]
+    trig = np.empty((3, len(angle)))  # rows: -sin, cos, sin
+    np.sin(angle, out=trig[2])
+    np.cos(angle, out=trig[1])
+    np.negative(trig[2], out=trig[0])
+    centre = trig[1:3] * across  # (2, n): cos * across, sin * across
+    centre += poses[:, :2].T  # + (px, py)
+    points = trig[0:2, :, None] * along  # (2, n, 3): -sin * along, cos * along
+    points += centre[:, :, None]
+    points -= ball_xy[:, None, None]
+    reading = np.hypot(points[0], points[1])
     reading -= ball_radius
     reading /= sensor_range
     np.subtract(1.0, reading, out=reading)
