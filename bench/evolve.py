@@ -3,9 +3,9 @@
 
 - ``evaluation/physics ratio``: one evaluation of the initial chromosome against the
   ``space.step`` calls it contains, timed inside that game (the ball squeezed and rolling costs
-  pymunk more than a world at rest): 1.0 would be an evaluation that costs its physics and
-  nothing more. The ratio against the same number of steps of a world at rest (the first
-  release's measure) is printed beside it;
+  pymunk more than a world at rest), the two timed in turn, best of 14 each: 1.0 would be an
+  evaluation that costs its physics and nothing more. The ratio against the same number of
+  steps of a world at rest (the first release's measure) is printed beside it;
 - ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1,
   two mutants a generation (two independent games); the same for ``--children 1`` with both
   comparisons (``stored``, the default: the second worker evaluates the next generation
@@ -72,9 +72,22 @@ def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
         return EVALUATIONS / best_of(seconds, 2)
 
 
-def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
-    """Seconds of one evaluation, of as many physics steps of a world at rest, and its ticks
-    (best of 3)."""
+def side_by_side(measures: dict[str, Callable[[], float]],
+                 repeats: int = REPEATS) -> dict[str, float]:
+    """The best of ``repeats`` runs of each measure, the measures taken in turn (one of each,
+    then again), so that a slow spell of this shared machine hits all of them alike rather
+    than the whole of one: a ratio of two of them is then measured side by side."""
+    best = dict.fromkeys(measures, float("inf"))
+    for _ in range(repeats):
+        for name, measure in measures.items():
+            best[name] = min(best[name], measure())
+    return best
+
+
+def evaluation_against_physics(p: Problem) -> tuple[dict[str, float], int]:
+    """Seconds of one evaluation (``full``), of the ``space.step`` calls inside it
+    (``inside``, :func:`physics_inside_once`) and of as many steps of a world at rest
+    (``bare``), taken side by side; and the evaluation's ticks."""
     genes = initial_of(p)
     ticks = evaluate(p, genes, 0).ticks
 
@@ -91,26 +104,28 @@ def one_evaluation_against_bare_physics(p: Problem) -> tuple[float, float, int]:
             world.space.step(dt)
         return time.perf_counter() - start
 
-    return best_of(full), best_of(bare), ticks
+    measures = {"full": full, "inside": lambda: physics_inside_once(p, genes), "bare": bare}
+    return side_by_side(measures, 2 * REPEATS), ticks
+
+
+def physics_inside_once(p: Problem, genes: np.ndarray) -> float:
+    """Seconds spent in ``space.step`` during one evaluation (the game ``evaluate`` plays, with
+    each step timed; the timer's own cost, measured on an empty call, taken off)."""
+    world = World(p.trace.world, p.trace.ball_start)
+    watch = Stopwatch()
+    world.space.step = watch.wrap("steps", world.space.step)
+    result = run_episode(world, TracePlayer(p.trace), make_controller(p, genes, 0),
+                         p.trace.ticks)
+    empty = watch.wrap("empty", lambda dt: None)
+    for _ in range(result.ticks * p.trace.world.substeps):
+        empty(0.0)
+    return watch.spent["steps"] - watch.spent["empty"]
 
 
 def physics_inside(p: Problem) -> float:
-    """Seconds spent in ``space.step`` during one evaluation (the game ``evaluate`` plays, with
-    each step timed; the timer's own cost, measured on an empty call, taken off), best of 3."""
+    """:func:`physics_inside_once`, best of ``REPEATS``."""
     genes = initial_of(p)
-
-    def once() -> float:
-        world = World(p.trace.world, p.trace.ball_start)
-        watch = Stopwatch()
-        world.space.step = watch.wrap("steps", world.space.step)
-        result = run_episode(world, TracePlayer(p.trace), make_controller(p, genes, 0),
-                             p.trace.ticks)
-        empty = watch.wrap("empty", lambda dt: None)
-        for _ in range(result.ticks * p.trace.world.substeps):
-            empty(0.0)
-        return watch.spent["steps"] - watch.spent["empty"]
-
-    return best_of(once)
+    return best_of(lambda: physics_inside_once(p, genes))
 
 
 class Stopwatch:
@@ -194,8 +209,8 @@ def tick_cost(n_joints: int) -> float:
 
 def main() -> None:
     p = problem()
-    full, bare, ticks = one_evaluation_against_bare_physics(p)
-    inside = physics_inside(p)
+    best, ticks = evaluation_against_physics(p)
+    full, inside, bare = best["full"], best["inside"], best["bare"]
     print(f"one evaluation: {ticks} ticks in {full:.3f} s; its physics steps {inside:.3f} s; "
           f"as many steps of a world at rest {bare:.3f} s")
     print(f"evaluation/physics ratio: {full / inside:.2f}")
