@@ -92,9 +92,10 @@ endef
 $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 
 # partner-pool robots: each mutant plays every training trace of its experiment, with the
-# touch gene and the latch (README, "Partners"). `make all` makes the low one (about 8.5 min
-# for 400 mutants on two cores); `make partners` the high one too
-PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0
+# touch gene and the latch, and the presence weight (the initiator gene) starting at 0, so the
+# wave starts on the touch of the release (README, "Partners"). `make all` makes the low one
+# (about 8.5 min for 400 mutants on two cores); `make partners` the high one too
+PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0 --ball-weight 0
 PARTNER_BUDGET ?= --evaluations 400
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
 partners: $(PARTNER_RUNS) $(PARTNER_REPLAYS_low) $(PARTNER_REPLAYS_high)

@@ -20,6 +20,7 @@ from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
+from anc_cli.stages.partners import play_set, trace_set
 from anc_cli.stages.replay import evolved_robot, fresh_figures, replay_evolved
 from anc_cli.store.evolution import read_evolution
 
@@ -44,7 +45,7 @@ pytestmark = pytest.mark.long
 
 def evolve(trace: str, seed: int, out: Path, stop: StopRule, climber: EvolveConfig,
            controller: ControllerConfig) -> dict:
-    request = EvolveRequest(trace=ROOT / "traces" / trace, weights_dir=GOLDEN, out=out,
+    request = EvolveRequest(traces=(ROOT / "traces" / trace,), weights_dir=GOLDEN, out=out,
                             seed=seed, workers=2, stop=stop, evolve=climber,
                             controller=controller)
     return evolve_experiment(request)
@@ -136,3 +137,80 @@ def test_with_specs_192_genes_only_the_bending_differs(evolved):
     assert read_evolution(high).layout.size == 192
     assert high_robot["wave_activity"] <= 2 / 3 * low_robot["wave_activity"]
     assert min(low_robot["wave_share"], high_robot["wave_share"]) > 0.9
+
+
+# make all's partner robots (PARTNER_CONTROLLER and PARTNER_BUDGET): 400 mutants against the
+# 8 training partners, with the touch gene, the latch and the initiator gene from 0
+PARTNER_CONTROLLER = ControllerConfig(initiator_gene=True, touch_gene=True, latch_weight=1.0,
+                                      ball_weight=0.0)
+PARTNER_BUDGET = StopRule(evaluations=400)
+HELD_OUT_DRAWS = 2  # make all's partner replays' --draws
+HELD_OUT_BAR = 0.8  # issue 17: at least this share of the held-out partners won
+
+
+@pytest.fixture(scope="module")
+def partner_robot(tmp_path_factory):
+    """``partner_robot(experiment, seed)`` -> the run against ``traces/<experiment>/train``
+    (made once a module) and its games against ``traces/<experiment>/held-out``."""
+    folder, made = tmp_path_factory.mktemp("partners"), {}
+
+    def run(experiment: str, seed: int) -> tuple[Path, dict]:
+        if (experiment, seed) not in made:
+            out = folder / f"{experiment}-{seed}.h5"
+            request = EvolveRequest(traces=trace_set([ROOT / "traces" / experiment / "train"]),
+                                    weights_dir=GOLDEN, out=out, seed=seed, workers=2,
+                                    stop=PARTNER_BUDGET, evolve=LOW_CLIMBER,
+                                    controller=PARTNER_CONTROLLER)
+            evolve_experiment(request)
+            held_out = play_set(trace_set([ROOT / "traces" / experiment / "held-out"]),
+                                artefact=out, draws=HELD_OUT_DRAWS)
+            made[experiment, seed] = out, held_out
+        return made[experiment, seed]
+    return run
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_low_partner_robot_wins_the_partners_it_never_met(seed, partner_robot):
+    """Issue 17's bar: at least 80 % of the 20 held-out low partners (16 bots, 4 games played
+    by hand) won, on the run's noise and on fresh draws, for seeds 0, 1 and 2."""
+    _, held_out = partner_robot("low", seed)
+    lost = [Path(g["trace"]).stem for g in held_out["games"] if g["outcome"] != "won"]
+    print(f"seed {seed}: {held_out['wins']} of {held_out['traces']} held-out partners won "
+          f"({held_out['fresh_wins']} of {held_out['traces'] * HELD_OUT_DRAWS} on fresh "
+          f"draws); lost {lost}")
+    assert held_out["win_rate"] >= HELD_OUT_BAR
+    assert held_out["fresh_win_rate"] >= HELD_OUT_BAR
+
+
+NO_LESS_WAVE_ON_PARTNERS = pytest.mark.xfail(
+    reason="the busy-partner robot wins its held-out partners but waves as much as the "
+           "low-partner robot (0.254, 0.242, 0.256 against 0.244, 0.249, 0.226 for seeds 0-2), "
+           "on every partner alike, even those the straight robot wins alone: README, "
+           "'Partners'", strict=True)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_high_partner_robot_wins_the_partners_it_never_met(seed, partner_robot):
+    """At least 80 % of the 20 held-out high partners won, on the run's noise and on fresh
+    draws."""
+    _, held_out = partner_robot("high", seed)
+    print(f"seed {seed}: {held_out['wins']} of {held_out['traces']} held-out high partners "
+          f"won ({held_out['fresh_wins']} on fresh draws)")
+    assert held_out["win_rate"] >= HELD_OUT_BAR
+    assert held_out["fresh_win_rate"] >= HELD_OUT_BAR
+
+
+def mean_wave(held_out: dict) -> float:
+    """Mean |u - 0.5| over a set's games (on the run's noise)."""
+    return sum(g["wave_activity"] for g in held_out["games"]) / len(held_out["games"])
+
+
+@pytest.mark.parametrize("seed", [pytest.param(s, marks=NO_LESS_WAVE_ON_PARTNERS)
+                                  for s in SEEDS])
+def test_experiment_1_holds_on_partners_the_robots_never_met(seed, partner_robot):
+    """Experiment 1 on held-out partners: the robot evolved beside busy partners waves
+    markedly less (at most 2/3) on its held-out partners than the low-partner robot of its
+    seed on theirs."""
+    (_, low), (_, high) = partner_robot("low", seed), partner_robot("high", seed)
+    print(f"seed {seed}: wave {mean_wave(high):.3f} against {mean_wave(low):.3f}")
+    assert mean_wave(high) <= 2 / 3 * mean_wave(low)
