@@ -212,3 +212,20 @@ def test_readings_worked_in_place_are_the_plain_formulas_doubles():
         plain = np.clip(1.0 - gap / CFG.sensor_range, 0.0, 1.0)
         got = readings_of(poses, offsets, ball, CFG.ball_radius, CFG.sensor_range)
         assert got.tobytes() == plain.tobytes(), case
+
+
+def test_commands_in_range_skip_the_clip_and_give_its_targets():
+    """unit_commands against np.clip(np.nan_to_num(u, nan=0.5), 0, 1), through the targets
+    alpha (2u - 1) the world sets, compared with ==: 30,000 command vectors in [0, 1] and
+    beyond, with NaN, infinities and signed zeros among them."""
+    from anc_cli.sim.world import unit_commands
+
+    alpha, draw = math.radians(CFG.alpha_deg), np.random.default_rng(12)
+    specials = [np.nan, np.inf, -np.inf, -0.0, 0.0, 1.0, 1.0 + 1e-12, -1e-300]
+    for case in range(30000):
+        u = draw.uniform(0.0, 1.0, 16) if case % 3 else draw.normal(0.5, 1.0, 16)
+        if case % 5 == 0:
+            u[draw.integers(0, 16, 3)] = draw.choice(specials, 3)
+        clipped = np.clip(np.nan_to_num(u, nan=0.5), 0.0, 1.0)
+        assert (alpha * (2.0 * unit_commands(u) - 1.0)).tobytes() == \
+            (alpha * (2.0 * clipped - 1.0)).tobytes(), case

@@ -44,6 +44,16 @@ def default_ball_start(cfg: WorldConfig, height: float | None = None) -> tuple[f
     return (x, cfg.release_height if height is None else height)
 
 
+def unit_commands(commands: np.ndarray) -> np.ndarray:
+    """``np.clip(np.nan_to_num(commands, nan=0.5), 0, 1)``: NaN read as 0.5, the rest clipped
+    to [0, 1]. Commands already in [0, 1] (the controller's sigmoid outputs, a posture) are
+    returned as they are, which is what the clip gives them, without numpy's two Python-level
+    wrappers (14 of a changed posture's 17 us); a NaN fails both comparisons."""
+    if commands.min() >= 0.0 and commands.max() <= 1.0:
+        return commands
+    return np.clip(np.nan_to_num(commands, nan=0.5), 0.0, 1.0)
+
+
 class World:
     """One episode's physics. Actions: 16 muscle outputs u in (0, 1) and one HumanAction."""
 
@@ -121,8 +131,7 @@ class World:
         commands = np.asarray(outputs, dtype=float)
         key = commands.tobytes()
         if key != self._commanded:
-            u = np.clip(np.nan_to_num(commands, nan=0.5), 0.0, 1.0)
-            self.robot.set_targets(self._alpha * (2.0 * u - 1.0))
+            self.robot.set_targets(self._alpha * (2.0 * unit_commands(commands) - 1.0))
             self._commanded = key
 
     def _set_wall(self) -> None:
