@@ -465,7 +465,9 @@ def test_ctrl_c_on_two_workers_exits_130_leaves_nothing_and_resumes_to_the_same_
         time.sleep(0.05)
     process.send_signal(signal.SIGINT)
     assert process.wait(timeout=60) == 130
-    assert len(workers) == 2 and not any(_alive(pid) for pid in workers)
+    # the two pool workers at least (a fresh clone's CI once saw a third child, a pid next to
+    # theirs, that did not show again in many runs): every child seen must be gone
+    assert len(workers) >= 2 and not any(_alive(pid) for pid in workers)
     partial = read_artefact(stopped).meta
     assert not partial["done"] and 6 <= partial["evaluations"] < 24
     resumed = runner.invoke(app, evolve_args(short_trace, stopped, *budget, "--workers", "2",
