@@ -196,8 +196,9 @@ def test_the_muscles_phases_are_written_as_their_property_would():
 
 
 def test_readings_worked_in_place_are_the_plain_formulas_doubles():
-    """readings_of against clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1) on the
-    sensor_points of 2,000 random postures and balls, for a robot facing either way, compared
+    """sensor_points against the plain rotation, px + cos * across - sin * along (and y
+    alike), and readings_of against clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1) on
+    those points, for 2,000 random postures and balls and a robot facing either way, compared
     with ==."""
     from anc_cli.sim.sensors import local_offsets, readings_of, sensor_points
 
@@ -207,7 +208,12 @@ def test_readings_worked_in_place_are_the_plain_formulas_doubles():
         poses = np.column_stack([draw.normal(0.0, 0.05, 16), draw.uniform(0.0, 0.8, 16),
                                  draw.normal(0.0, 0.5, 16)])
         ball = np.array([draw.normal(0.05, 0.05), draw.uniform(0.0, 0.8)])
-        points = sensor_points(poses, offsets)
+        cos, sin = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+        across, along = offsets[:, 0], offsets[:, 1]
+        x = poses[:, 0:1] + cos * across - sin * along
+        y = poses[:, 1:2] + sin * across + cos * along
+        points = np.stack([x, y], axis=2).reshape(-1, 2)
+        assert sensor_points(poses, offsets).tobytes() == points.tobytes(), case
         gap = np.hypot(points[:, 0] - ball[0], points[:, 1] - ball[1]) - CFG.ball_radius
         plain = np.clip(1.0 - gap / CFG.sensor_range, 0.0, 1.0)
         got = readings_of(poses, offsets, ball, CFG.ball_radius, CFG.sensor_range)

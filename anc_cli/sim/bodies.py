@@ -29,7 +29,7 @@ ROBOT_GROUP, WALL_GROUP = 1, 2
 _GET_VELOCITY, _SET_FORCE = _chipmunk.cpBodyGetVelocity, _chipmunk.cpBodySetForce
 _GET_POSITION = _chipmunk.cpBodyGetPosition
 # and GearJoint.phase's: a changed posture writes 16 phases, and pymunk's attribute hook and
-# property around each were 24 us of a tick that changes them (tests/test_world.py checks it)
+# property around each made them 10.2 us, not 7.3 (tests/test_world.py checks them)
 _SET_PHASE = _chipmunk.cpGearJointSetPhase
 
 

@@ -23,30 +23,16 @@ def local_offsets(cfg: WorldConfig, facing: int) -> np.ndarray:
 
 def sensor_points(poses: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """World positions of every sensor, m, shape (3n, 2), from segment poses (n, 3)."""
-    x, y = _coordinates(poses, offsets)
-    return np.stack([x, y], axis=2).reshape(-1, 2)
+    return _points(poses, offsets).transpose(1, 2, 0).reshape(-1, 2)
 
 
-def _coordinates(poses: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The sensors' x and y, m, each shape (n, 3): segment i's sensor k at [i, k]."""
-    angle, across, along = poses[:, 2], offsets[:, 0], offsets[:, 1]
-    cos, sin = np.cos(angle)[:, None], np.sin(angle)[:, None]
-    x = poses[:, 0:1] + cos * across - sin * along
-    y = poses[:, 1:2] + sin * across + cos * along
-    return x, y
+def _points(poses: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The sensors' x and y, m, shape (2, n, 3): segment i's sensor k at [:, i, k].
 
-
-def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, ball_radius: float,
-                sensor_range: float) -> np.ndarray:
-    """Sensor readings in [0, 1], shape (3n,), of segments at ``poses`` (n, 3): 1 in contact, 0
-    farther than ``sensor_range``.
-
-    The points are :func:`sensor_points`' by the same operations, x and y worked as one (2, n, 3)
-    array: ``x = (px + cos * across) + (-sin) * along`` is ``(px + cos * across) - sin *
-    along`` to the bit (``-(s * l)`` is ``(-s) * l``, and ``a - b`` is ``a + (-b)``); the
-    offsets' ``across`` is one number, the same for a segment's three sensors. The rest is
-    worked in place: fewer numpy calls a tick, the same doubles as ``clip(1 - (hypot(x - bx,
-    y - by) - r) / range, 0, 1)``."""
+    ``x = (px + cos * across) - sin * along`` and ``y = (py + sin * across) + cos * along``,
+    worked as one array: ``(-sin) * along`` added is ``sin * along`` taken off, to the bit
+    (``-(s * l)`` is ``(-s) * l``, and ``a - b`` is ``a + (-b)``); ``across`` is one number,
+    the same for a segment's three sensors. Fewer numpy calls than x and y apart."""
     across, along, angle = float(offsets[0, 0]), offsets[:, 1], poses[:, 2]
     trig = np.empty((3, len(angle)))  # rows: -sin, cos, sin
     np.sin(angle, out=trig[2])
@@ -56,6 +42,15 @@ def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, bal
     centre += poses[:, :2].T  # + (px, py)
     points = trig[0:2, :, None] * along  # (2, n, 3): -sin * along, cos * along
     points += centre[:, :, None]
+    return points
+
+
+def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, ball_radius: float,
+                sensor_range: float) -> np.ndarray:
+    """Sensor readings in [0, 1], shape (3n,), of segments at ``poses`` (n, 3): 1 in contact, 0
+    farther than ``sensor_range``: :func:`sensor_points`' points, the rest worked in place
+    (the same doubles as ``clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1)``)."""
+    points = _points(poses, offsets)
     points -= ball_xy[:, None, None]
     reading = np.hypot(points[0], points[1])
     reading -= ball_radius
