@@ -6,11 +6,12 @@
   pymunk more than a world at rest), the two timed in turn, best of 14 each: 1.0 would be an
   evaluation that costs its physics and nothing more. The ratio against the same number of
   steps of a world at rest (the first release's measure) is printed beside it;
-- ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1,
-  two mutants a generation (two independent games); the same for ``--children 1`` with both
-  comparisons (``stored``, the default: the second worker evaluates the next generation
-  speculatively; ``mean``: it replays the parent beside the mutant), and for ``--children 1``
-  against two partners (the shipped low trace and a training bot: two games a mutant);
+- ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1
+  (the runs taken in turn, best of 3 each), two mutants a generation (two independent
+  games); the same for ``--children 1`` with both comparisons (``stored``, the default: the
+  second worker evaluates the next generation speculatively; ``mean``: it replays the parent
+  beside the mutant), and for ``--children 1`` against two partners (the shipped low trace and
+  a training bot: two games a mutant);
 - ``tick cost per joint (8/16/32 joints)``: a full tick (world and controller) of robots of 8,
   16 and 32 joints, divided by the joints;
 - the breakdown of one tick: physics, world writes (everything in ``World.step`` but the
@@ -55,21 +56,24 @@ def best_of(measure: Callable[[], float], repeats: int = REPEATS) -> float:
     return min(measure() for _ in range(repeats))
 
 
-def mutants_per_second(p: Problem, workers: int, cfg: EvolveConfig) -> float:
-    """The first ``EVALUATIONS`` mutants of a run, per second (the best of 2 runs)."""
+def workers_side_by_side(p: Problem, cfg: EvolveConfig) -> tuple[float, float]:
+    """Mutants per second of the first ``EVALUATIONS`` mutants of a run with 1 worker and
+    with 2, the two runs taken in turn (best of ``REPEATS`` each, :func:`side_by_side`), so
+    that the ratio of the two is measured side by side."""
     genes = initial_of(p)
     state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
     widths = cfg.widths(layout_of(p))
-    with Evaluator(p, workers) as evaluator:
-        evaluator.map(HillClimber(cfg, state, 0, widths).ask())  # warm the pool up
+    with Evaluator(p, 1) as one, Evaluator(p, 2) as two:
+        two.map(HillClimber(cfg, state, 0, widths).ask())  # warm the pool up
 
-        def seconds() -> float:
+        def seconds(evaluator: Evaluator) -> float:
             start = time.perf_counter()
             climber = HillClimber(cfg, copy.deepcopy(state), 0, widths)
             run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
             return time.perf_counter() - start
 
-        return EVALUATIONS / best_of(seconds, 2)
+        best = side_by_side({"1": lambda: seconds(one), "2": lambda: seconds(two)}, 3)
+    return EVALUATIONS / best["1"], EVALUATIONS / best["2"]
 
 
 def side_by_side(measures: dict[str, Callable[[], float]],
@@ -215,15 +219,15 @@ def main() -> None:
           f"as many steps of a world at rest {bare:.3f} s")
     print(f"evaluation/physics ratio: {full / inside:.2f}")
     print(f"evaluation/physics ratio against a world at rest: {full / bare:.2f}")
-    one, two = (mutants_per_second(p, w, EvolveConfig(children=2)) for w in (1, 2))
+    one, two = workers_side_by_side(p, EvolveConfig(children=2))
     print(f"mutants/s with --children 2, 1 worker: {one:.2f}, 2 workers: {two:.2f}")
     print(f"workers 2/1 ratio (children 2): {two / one:.2f}")
     for compare in ("stored", "mean"):
-        one, two = (mutants_per_second(p, w, EvolveConfig(compare=compare)) for w in (1, 2))
+        one, two = workers_side_by_side(p, EvolveConfig(compare=compare))
         print(f"workers 2/1 ratio (children 1, {compare}): {two / one:.2f}   "
               f"({one:.2f} and {two:.2f} mutants/s)")
     pair = problem("traces/low.h5", "traces/low/train/bot-103.h5")  # two partners
-    one, two = (mutants_per_second(pair, w, EvolveConfig()) for w in (1, 2))
+    one, two = workers_side_by_side(pair, EvolveConfig())
     print(f"workers 2/1 ratio (children 1, 2 traces): {two / one:.2f}   "
           f"({one:.2f} and {two:.2f} mutants/s)")
     costs = {n: tick_cost(n) for n in (8, 16, 32)}
