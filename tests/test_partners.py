@@ -195,6 +195,23 @@ def test_replay_on_a_set_gives_each_traces_outcome_and_the_win_rate(runner, two_
     assert "against a set of traces" in one_error_line(refused)
 
 
+def test_a_set_replay_of_an_accepted_chromosome_plays_its_stored_games(runner, two_partner_run,
+                                                                       partners):
+    """``--accepted k`` against the run's own partners gives the k-th accepted chromosome's
+    games as the run scored them (the initial one's too); a baseline has none to choose."""
+    history = read_evolution(two_partner_run).state.history_games
+    for k in (0, len(history) - 1):
+        result = runner.invoke(app, ["replay", str(two_partner_run), "--trace", str(partners),
+                                     "--accepted", str(k), "--json"])
+        assert result.exit_code == 0, result.output
+        summary = json.loads(result.stdout)
+        assert summary["accepted"] == k
+        assert [g["outcome"] for g in summary["games"]] == [o for o, _ in history[k]]
+    refused = runner.invoke(app, ["replay", "--baseline", "wave", "--trace", str(partners),
+                                  "--accepted", "1"])
+    assert "--accepted is for an evolution artefact" in one_error_line(refused)
+
+
 def test_a_set_replay_is_written_as_a_partners_artefact(runner, partners, tmp_path):
     from anc_cli.store.partners import read_partners
 

@@ -229,10 +229,12 @@ def replay(
         raise CliError(f"--baseline must be one of {', '.join(BASELINES)}, got '{name}'")
     traces = trace_set(trace_paths) if trace_paths else ()
     if len(traces) > 1 or (trace_paths and any(p.is_dir() for p in trace_paths)):
-        if gif or view or no_ball or accepted is not None:
-            raise CliError("against a set of traces: no --gif, --view, --no-ball or "
-                           "--accepted (replay one trace for those)")
-        replay_set(traces, artefact, name, weights_dir, draws, out, as_json, quiet)
+        if gif or view or no_ball:
+            raise CliError("against a set of traces: no --gif, --view or --no-ball (replay "
+                           "one trace for those)")
+        if accepted is not None and artefact is None:
+            raise CliError("--accepted is for an evolution artefact, not a baseline")
+        replay_set(traces, artefact, name, weights_dir, draws, out, as_json, quiet, accepted)
         return
     trace_path = traces[0] if traces else None
     if view and not sys.stderr.isatty():

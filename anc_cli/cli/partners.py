@@ -12,13 +12,14 @@ from anc_cli.store.partners import write_partners
 
 def replay_set(traces: tuple[Path, ...], artefact: Path | None, baseline: str | None,
                weights_dir: Path | None, draws: int, out: Path | None, as_json: bool,
-               quiet: bool) -> None:
+               quiet: bool, accepted: int | None = None) -> None:
     """Play an evolved robot (``artefact``) or ``baseline`` against ``traces`` (the replay
     command has checked the options), write the partners artefact to ``out`` if given, and
     print the result."""
     with stage_progress(quiet) as progress:
         summary = play_set(traces, artefact, baseline, weights_dir, draws,
-                           on_trace=lambda k: progress("traces", k, len(traces)))
+                           on_trace=lambda k: progress("traces", k, len(traces)),
+                           accepted=accepted)
     if out is not None:
         write_partners(out, summary, set_inputs(traces, artefact))
     if as_json or quiet:

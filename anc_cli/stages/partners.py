@@ -64,21 +64,25 @@ OnTrace = Callable[[int], None]
 
 def play_set(traces: Sequence[Path], artefact: Path | None = None, baseline: str | None = None,
              weights_dir: Path | None = None, draws: int = 0,
-             on_trace: OnTrace | None = None) -> dict[str, Any]:
-    """Play an evolved robot (``artefact``) or ``baseline`` against every trace; the summary
-    has one row per trace (``games``) and the wins and win rates over the set. ``on_trace(k)``
-    is called after the k-th trace."""
+             on_trace: OnTrace | None = None, accepted: int | None = None) -> dict[str, Any]:
+    """Play an evolved robot (``artefact``: its best, or its ``accepted``-th accepted
+    chromosome) or ``baseline`` against every trace; the summary has one row per trace
+    (``games``) and the wins and win rates over the set. ``on_trace(k)`` is called after the
+    k-th trace."""
     if (artefact is None) == (baseline is None):
         raise ValueError("give an evolution artefact or a baseline")
-    if artefact is None and draws:
-        raise ValueError("fresh draws are for an evolved robot")
+    if artefact is None and (draws or accepted is not None):
+        raise ValueError("fresh draws and accepted chromosomes are for an evolved robot")
     played = []
     for k, path in enumerate(traces):
-        played.append(_evolved_games(artefact, path, weights_dir, draws) if artefact
+        played.append(_evolved_games(artefact, path, weights_dir, draws, accepted) if artefact
                       else _baseline_game(baseline, path))
         if on_trace is not None:
             on_trace(k + 1)
-    return _summary(played, artefact, baseline, draws)
+    summary = _summary(played, artefact, baseline, draws)
+    if accepted is not None:
+        summary["accepted"] = accepted
+    return summary
 
 
 def set_inputs(traces: Sequence[Path], artefact: Path | None = None) -> list[InputRef]:
@@ -86,9 +90,9 @@ def set_inputs(traces: Sequence[Path], artefact: Path | None = None) -> list[Inp
     return [*([input_ref(artefact)] if artefact else []), *(input_ref(t) for t in traces)]
 
 
-def _evolved_games(artefact: Path, path: Path, weights_dir: Path | None,
-                   draws: int) -> PartnerGames:
-    robot = evolved_robot(artefact, path, weights_dir)
+def _evolved_games(artefact: Path, path: Path, weights_dir: Path | None, draws: int,
+                   accepted: int | None = None) -> PartnerGames:
+    robot = evolved_robot(artefact, path, weights_dir, accepted)
     fresh = tuple(evaluate_fresh(robot.problem, robot.genes, d) for d in range(draws))
     return PartnerGames(path, robot.problem.trace.release_tick, robot.evaluation(), fresh)
 
