@@ -12,6 +12,10 @@
   second worker evaluates the next generation speculatively; ``mean``: it replays the parent
   beside the mutant), and for ``--children 1`` against two partners (the shipped low trace and
   a training bot: two games a mutant);
+- ``racing``: mutants per second of a (1+1) against four low training partners, with
+  ``make all``'s scoring, from a parent that wins them (every W3 row favouring *right*), its
+  mutants raced (a mutant that can no longer reach the bar plays no more games) and not, in
+  turn, in-process: the same run either way;
 - ``tick cost per joint (8/16/32 joints)``: a full tick (world and controller) of robots of 8,
   16 and 32 joints, divided by the joints;
 - the breakdown of one tick: physics, world writes (everything in ``World.step`` but the
@@ -74,6 +78,36 @@ def workers_side_by_side(p: Problem, cfg: EvolveConfig) -> tuple[float, float]:
 
         best = side_by_side({"1": lambda: seconds(one), "2": lambda: seconds(two)}, 3)
     return EVALUATIONS / best["1"], EVALUATIONS / best["2"]
+
+
+def racing_side_by_side() -> tuple[float, float, int]:
+    """Mutants per second of ``EVALUATIONS`` mutants against four low training partners from
+    a winning parent, raced and not (in turn, best of 3 each, one worker), and the games the
+    raced run skipped."""
+    partners = tuple(f"traces/low/train/bot-10{k}.h5" for k in (1, 2, 3, 4))
+    paths = tuple(ROOT / t for t in partners)
+    wiring = ControllerConfig(initiator_gene=True, touch_gene=True, latch_weight=1.0,
+                              ball_weight=0.0)
+    p = load_problem(paths, ROOT / "tests" / "golden", wiring, seed=0)[0]
+    cfg = EvolveConfig(win_height="exit", effort_cost=0.02)  # make all's climber
+    layout = layout_of(p)
+    blocks = layout.unravel(initial_of(p))
+    blocks["w3"] = np.tile([0.0, 0.0, 3.0], (p.trace.world.n_joints, 1))
+    genes = layout.ravel(blocks)
+    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
+    widths, skipped = cfg.widths(layout), []
+
+    def seconds(race: bool) -> float:
+        start = time.perf_counter()
+        with Evaluator(p, 1) as evaluator:
+            run(HillClimber(cfg, copy.deepcopy(state), 0, widths), evaluator,
+                StopRule(evaluations=EVALUATIONS), race=race)
+        if race:
+            skipped.append(evaluator.skipped)
+        return time.perf_counter() - start
+
+    best = side_by_side({"raced": lambda: seconds(True), "all": lambda: seconds(False)}, 3)
+    return EVALUATIONS / best["raced"], EVALUATIONS / best["all"], skipped[0]
 
 
 def side_by_side(measures: dict[str, Callable[[], float]],
@@ -230,6 +264,9 @@ def main() -> None:
     one, two = workers_side_by_side(pair, EvolveConfig())
     print(f"workers 2/1 ratio (children 1, 2 traces): {two / one:.2f}   "
           f"({one:.2f} and {two:.2f} mutants/s)")
+    raced, every, skipped = racing_side_by_side()
+    print(f"racing against 4 partners: {raced:.2f} mutants/s raced, {every:.2f} not "
+          f"(ratio {raced / every:.2f}; {skipped} of {4 * EVALUATIONS} games not played)")
     costs = {n: tick_cost(n) for n in (8, 16, 32)}
     print("tick cost per joint (8/16/32 joints): "
           + " ".join(f"{costs[n] / n:.2f}" for n in (8, 16, 32)) + " us")

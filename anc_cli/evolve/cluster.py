@@ -30,6 +30,7 @@ from anc_cli.builds import builds, mismatches
 from anc_cli.evolve.climber import Candidate
 from anc_cli.evolve.driver import ClusterError, ClusterLost, Running, play_candidate
 from anc_cli.evolve.fitness import Evaluation, Problem
+from anc_cli.evolve.race import Race
 
 CONNECT_TIMEOUT_S = 10.0  # for the scheduler to answer
 WORKERS_TIMEOUT_S = 60.0  # for a first worker to join it
@@ -114,6 +115,7 @@ class ClusterEvaluator:
         client.register_plugin(ProblemPlugin(self.name, problem), name=self.name)
         self.workers = workers or max(1, sum(client.nthreads().values()))
         self.discarded = 0  # generations guessed ahead, thrown away at an acceptance
+        self.skipped = 0  # (no racing on a cluster: every game is played)
 
     def supersede(self, version: int) -> None:
         """Nothing to tell the workers: the driver cancels the abandoned generations."""
@@ -144,9 +146,11 @@ class ClusterEvaluator:
 
 
 class ClusterRunning(Running):
-    """One generation's games on the cluster: :class:`Running`, its futures Dask's."""
+    """One generation's games on the cluster: :class:`Running`, its futures Dask's. Every game
+    is played to its end (no racing: the run is the same, a raced-out mutant's games cost
+    the cluster's workers their time only)."""
 
-    def _games(self) -> list[Evaluation]:
+    def _games(self, race: Race | None = None) -> list[Evaluation]:
         try:
             return [future.result() for future in self.futures]
         except CancelledError as err:  # every future is cancelled when the scheduler goes

@@ -20,10 +20,11 @@ import sys
 import time
 from collections import deque
 from collections.abc import Callable
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 
 from anc_cli.evolve.climber import Candidate, ClimbState, StopRule, Strategy
-from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled
+from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled, raced_out
+from anc_cli.evolve.race import Race
 
 
 class ClusterError(RuntimeError):
@@ -41,14 +42,18 @@ class Evaluator:
     def __init__(self, problem: Problem, workers: int = 1) -> None:
         self.problem, self.workers = problem, max(1, workers)
         self.discarded = 0  # generations guessed ahead, thrown away at an acceptance
+        self.skipped = 0  # games not played to their end: their mutant was raced out
         self._pool: Executor | None = None
         self._version = None  # the parent the run is at, shared with the workers
+        self._out = None  # the mutants raced out lately (race_key), shared with the workers
         if self.workers > 1:
             context = multiprocessing.get_context()
             self._version = context.Value("q", 0, lock=False)
+            self._out = context.Array("q", [-1] * RACED_RING, lock=False)
             self._pool = ProcessPoolExecutor(self.workers, mp_context=context,
                                              initializer=_init_worker,
-                                             initargs=(problem, self._version, os.getpid()))
+                                             initargs=(problem, self._version, self._out,
+                                                       os.getpid()))
 
     def supersede(self, version: int) -> None:
         """The run is at parent ``version`` now: games asked from an older one are abandoned
@@ -56,6 +61,12 @@ class Evaluator:
         game is ever started ahead, and there is nothing to abandon."""
         if self._version is not None:
             self._version.value = version
+
+    def abandon(self, candidate: Candidate) -> None:
+        """``candidate`` was raced out: its games being played are abandoned where they stand
+        (a worker checks every :data:`CHECK_EVERY` ticks)."""
+        if self._out is not None:
+            self._out[candidate.index % RACED_RING] = race_key(candidate)
 
     def submit(self, candidates: list[Candidate]) -> Running:
         """Start evaluating ``candidates`` (in-process: when their results are asked for): one
@@ -65,7 +76,7 @@ class Evaluator:
         partners = range(self.problem.partners)
         return Running(self.problem, candidates,
                        [self._pool.submit(_evaluate_in_worker, c, k)
-                        for c in candidates for k in partners])
+                        for c in candidates for k in partners], self.abandon)
 
     def map(self, candidates: list[Candidate]) -> list[Evaluation]:
         """The evaluations of ``candidates``, in their order."""
@@ -88,24 +99,75 @@ class Running:
     """One generation's games, started; :meth:`results` waits for them, in candidate order."""
 
     def __init__(self, problem: Problem, candidates: list[Candidate],
-                 futures: list[Future] | None) -> None:
+                 futures: list[Future] | None,
+                 abandon: Callable[[Candidate], None] | None = None) -> None:
         self.problem, self.candidates, self.futures = problem, candidates, futures
+        self.abandon = abandon  # tells the workers a candidate's games are not wanted
+        self.skipped = 0  # games not played to their end: their mutant was raced out
 
-    def results(self) -> list[Evaluation]:
+    def results(self, race: Race | None = None) -> list[Evaluation]:
+        """Every candidate's evaluation, in candidate order. With ``race``, a mutant's games
+        stop once it cannot reach the bar (:mod:`anc_cli.evolve.race`): it is raced out."""
         partners = self.problem.partners
         if self.futures is None:
-            return [pooled([play_candidate(self.problem, c, k) for k in range(partners)])
-                    for c in self.candidates]
-        games = self._games()
-        return [pooled(games[start:start + partners])
+            return [self._play(c, race) for c in self.candidates]
+        games = self._games(race)
+        return [self._pooled(games[start:start + partners])
                 for start in range(0, len(games), partners)]
 
-    def _games(self) -> list[Evaluation]:
+    def _play(self, candidate: Candidate, race: Race | None) -> Evaluation:
+        """In-process: a candidate's games one partner after another, raced."""
+        partners = self.problem.partners
+        games: list[Evaluation] = []
+        for k in range(partners):
+            games.append(play_candidate(self.problem, candidate, k))
+            if race is not None and k + 1 < partners and \
+                    race.lost([*games, *[None] * (partners - k - 1)]):
+                self.skipped += partners - k - 1
+                return raced_out(games)
+        return pooled(games)
+
+    @staticmethod
+    def _pooled(games: list[Evaluation | None]) -> Evaluation:
+        """One candidate's evaluation from its games (None: not played, raced out)."""
+        if any(g is None for g in games):
+            return raced_out([g for g in games if g is not None])
+        return pooled(games)
+
+    def _games(self, race: Race | None = None) -> list[Evaluation | None]:
         """Every started game's result, in submission order (candidate by candidate, partner
-        by partner)."""
+        by partner); with ``race``, None for the games of a raced-out mutant not waited for."""
+        if race is not None:
+            return self._raced_games(race)
         games = [f.result() for f in self.futures]
         if any(g is None for g in games):
             raise RuntimeError("a game still wanted was abandoned")  # a bug, never bad input
+        return games
+
+    def _raced_games(self, race: Race) -> list[Evaluation | None]:
+        """:meth:`_games`, taking each game as it ends: once a mutant cannot reach the bar,
+        its games not started are cancelled and those being played abandoned (not waited
+        for)."""
+        partners = self.problem.partners
+        games: list[Evaluation | None] = [None] * len(self.futures)
+        waiting = {future: i for i, future in enumerate(self.futures)}
+        while waiting:
+            done, _ = wait(waiting, return_when=FIRST_COMPLETED)
+            for future in done:
+                i = waiting.pop(future, None)
+                if i is None:  # a game of a mutant raced out in this same pass
+                    continue
+                games[i] = future.result()
+                if games[i] is None:
+                    raise RuntimeError("a game still wanted was abandoned")  # a bug
+                start = i - i % partners
+                if race.lost(games[start:start + partners]):
+                    for other in self.futures[start:start + partners]:
+                        if waiting.pop(other, None) is not None:
+                            other.cancel()  # (a game being played is abandoned instead)
+                            self.skipped += 1
+                    if self.abandon is not None:
+                        self.abandon(self.candidates[i // partners])
         return games
 
     def cancel(self) -> None:
@@ -116,19 +178,27 @@ class Running:
 
 
 CHECK_EVERY = 30  # ticks between a worker's looks at the run's parent (0.5 s of game time)
+RACED_RING = 256  # slots for the mutants raced out lately (more than are ever in flight)
 _WORKER_PROBLEM: Problem | None = None
 _WORKER_VERSION = None  # the run's parent version, shared with the driver
+_WORKER_OUT = None  # the mutants raced out lately, shared with the driver
+
+
+def race_key(candidate: Candidate) -> int:
+    """A mutant's key among those raced out: its parent's version and its index (a guess of
+    the next generation made from an older parent has the same index, not the same key)."""
+    return (candidate.version << 32) | candidate.index
 
 
 class Superseded(Exception):
     """The game's parent was replaced: its result is not wanted."""
 
 
-def _init_worker(problem: Problem, version, parent: int) -> None:
+def _init_worker(problem: Problem, version, out, parent: int) -> None:
     """Keep the problem; leave Ctrl-C to the parent (which checkpoints and stops the pool);
     die with the parent, however it dies."""
-    global _WORKER_PROBLEM, _WORKER_VERSION
-    _WORKER_PROBLEM, _WORKER_VERSION = problem, version
+    global _WORKER_PROBLEM, _WORKER_VERSION, _WORKER_OUT
+    _WORKER_PROBLEM, _WORKER_VERSION, _WORKER_OUT = problem, version, out
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     die_with(parent)
 
@@ -159,13 +229,16 @@ def play_candidate(problem: Problem, candidate: Candidate, partner: int,
 
 def _evaluate_in_worker(candidate: Candidate, partner: int) -> Evaluation | None:
     """The evaluation, or None if the run moved to another parent while it played (a
-    look-ahead game whose generation will never be told: the watch reads, never changes, the
-    game, so every game played to its end is the one the serial run plays)."""
+    look-ahead game whose generation will never be told) or its mutant was raced out: the
+    watch reads, never changes, the game, so every game played to its end is the one the
+    serial run plays."""
     assert _WORKER_PROBLEM is not None and _WORKER_VERSION is not None
-    version = _WORKER_VERSION
+    version, out = _WORKER_VERSION, _WORKER_OUT
+    slot, key = candidate.index % RACED_RING, race_key(candidate)
 
     def still_wanted(world, outputs, action) -> None:
-        if world.tick % CHECK_EVERY == 0 and version.value != candidate.version:
+        if world.tick % CHECK_EVERY == 0 and (version.value != candidate.version
+                                              or out[slot] == key):
             raise Superseded
 
     try:
@@ -181,9 +254,12 @@ Checkpoint = Callable[[ClimbState, float, bool], None]
 def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
         elapsed_s: float = 0.0, checkpoint: Checkpoint | None = None,
         checkpoint_every_s: float = 5.0,
-        on_generation: Callable[[ClimbState, float], None] | None = None) -> list[str]:
+        on_generation: Callable[[ClimbState, float], None] | None = None,
+        race: bool = True) -> list[str]:
     """Climb until ``stop`` fires; returns its reasons. ``elapsed_s``: time already spent (a
-    resumed run). The checkpoint is written every ``checkpoint_every_s`` and at the end."""
+    resumed run). The checkpoint is written every ``checkpoint_every_s`` and at the end.
+    ``race``: mutants that can no longer be kept play no more games, where that is exact
+    (:mod:`anc_cli.evolve.race`); the run is the same either way."""
     began = time.monotonic() - elapsed_s
     last_checkpoint = time.monotonic()
     replays_parent = climber.cfg.replays_parent
@@ -199,7 +275,11 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
             while len(flight) < min(ahead, _generations_left(climber, stop)):
                 flight.append(evaluator.submit(climber.ask(len(flight))))
             generation = flight.popleft()
-            if climber.tell(generation.candidates, generation.results()):
+            bar = Race.of(evaluator.problem, climber.cfg, climber.state.parent_score) \
+                if race else None
+            results = generation.results(bar)
+            evaluator.skipped += generation.skipped
+            if climber.tell(generation.candidates, results):
                 evaluator.supersede(climber.state.accepted)
                 evaluator.discarded += len(flight)
                 _drop(flight)  # made from the old parent

@@ -70,6 +70,8 @@ class Evaluation:
     bending_saved_s: float = 0.0  # bend-seconds not spent (see score), s
     exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
     games: tuple[Evaluation, ...] = ()  # against several partners: each game (pooled)
+    raced_out: bool = False  # its games so far showed it cannot be kept (evolve.race): they
+    # are all it played, and it scores below every bar
 
     def score(self, cfg: EvolveConfig) -> float:
         """What selection compares, m: the rise (or the fitness) to ``cfg.resolution``; a won
@@ -96,7 +98,10 @@ class Evaluation:
         "Where the experiments stand"). The saving is not rounded: of two wins, saving a little more
         is a little better.
 
-        A pooled evaluation scores its games' scores by ``cfg.pool_score``."""
+        A pooled evaluation scores its games' scores by ``cfg.pool_score``; a raced-out one,
+        -inf."""
+        if self.raced_out:
+            return -math.inf
         if self.games:
             return pool_score([game.score(cfg) for game in self.games], cfg.pool_score)
         height = self.rise if cfg.selection == "rise" else self.fitness
@@ -167,6 +172,14 @@ def pooled(games: list[Evaluation]) -> Evaluation:
                       rise=float(np.mean([g.rise for g in games])),
                       wave_activity=float(np.mean([g.wave_activity for g in games])),
                       games=tuple(games))
+
+
+def raced_out(games: list[Evaluation]) -> Evaluation:
+    """A mutant raced out after ``games`` (:mod:`anc_cli.evolve.race`): those games, no
+    fitness or rise of its own (NaN), and a score below every bar."""
+    return Evaluation(index=games[0].index, fitness=math.nan, outcome=None,
+                      ticks=sum(g.ticks for g in games), rise=math.nan, games=tuple(games),
+                      raced_out=True)
 
 
 def bending_saved(trace: Trace, result: EpisodeResult) -> float:

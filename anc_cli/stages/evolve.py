@@ -129,8 +129,10 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
         run(climber, evaluator, request.stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
-    # how much look-ahead this leg threw away (depends on the workers, never the result)
-    return dict(summary, lookahead_discarded=evaluator.discarded)
+    # how much look-ahead this leg threw away, and how many games of raced-out mutants it did
+    # not play (both depend on the workers, never the result)
+    return dict(summary, lookahead_discarded=evaluator.discarded,
+                games_raced_out=evaluator.skipped)
 
 
 def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,

@@ -1,0 +1,167 @@
+"""Racing: a mutant that can no longer reach the bar plays no more games, and the run is the
+same to the bit (anc_cli.evolve.race)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from anc_cli.config import ControllerConfig
+from anc_cli.evolve import driver
+from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
+from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.driver import Evaluator, run
+from anc_cli.evolve.fitness import Evaluation, evaluate, raced_out
+from anc_cli.evolve.race import Race, raceable, score_ceiling
+from anc_cli.sim.game import LOST, WON
+from anc_cli.stages.evolve import initial_of, layout_of, load_problem
+from anc_cli.store.trace import read_trace, write_trace
+
+ROOT = Path(__file__).parent.parent
+GOLDEN = ROOT / "tests" / "golden"
+# make all's scoring (wins at the exit, a price on bending), two mutants a generation and big
+# W3 steps, so that a short run accepts some mutants and drops the ball with others
+RACED = EvolveConfig(win_height="exit", effort_cost=0.02, children=2, w3_mutation_size=1.0)
+EVALUATIONS = 12
+
+
+def cut(trace, after_release: int = 400):
+    end = trace.release_tick + after_release
+    return dataclasses.replace(trace, move=trace.move[:end], bend=trace.bend[:end])
+
+
+@pytest.fixture(scope="module")
+def problem(tmp_path_factory):
+    """Three partners of the shipped low training set, each cut to 6.7 s after its release,
+    with the partner robots' wiring (the touch gene, the latch, no presence weight)."""
+    folder = tmp_path_factory.mktemp("race")
+    paths = []
+    for name in ("bot-101.h5", "bot-102.h5", "bot-103.h5"):
+        paths.append(write_trace(folder / name,
+                                 cut(read_trace(ROOT / "traces" / "low" / "train" / name)),
+                                 seed=1))
+    controller = ControllerConfig(initiator_gene=True, touch_gene=True, latch_weight=1.0,
+                                  ball_weight=0.0)
+    return load_problem(tuple(paths), GOLDEN, controller, seed=3)[0]
+
+
+def lifter(problem) -> np.ndarray:
+    """The initial chromosome with every W3 row favouring *right*: a parent that lifts the
+    ball out, so that a mutant which drops it is behind after one game."""
+    layout = layout_of(problem)
+    blocks = layout.unravel(initial_of(problem))
+    blocks["w3"] = np.tile([0.0, 0.0, 3.0], (problem.trace.world.n_joints, 1))
+    return layout.ravel(blocks)
+
+
+def climb(problem, cfg: EvolveConfig, workers: int, race: bool,
+          skipped: list[int] | None = None) -> ClimbState:
+    """The state after a short run (and, into ``skipped``, the games it did not play)."""
+    genes = lifter(problem)
+    state = ClimbState.start(genes, evaluate(problem, genes, 0), cfg)
+    climber = HillClimber(cfg, state, 3, cfg.widths(layout_of(problem)))
+    with Evaluator(problem, workers) as evaluator:
+        run(climber, evaluator, StopRule(evaluations=EVALUATIONS), race=race)
+    if skipped is not None:
+        skipped.append(evaluator.skipped)
+    return climber.state
+
+
+def same_state(a: ClimbState, b: ClimbState) -> None:
+    assert np.array_equal(a.parent, b.parent)
+    for field in dataclasses.fields(ClimbState):
+        if field.name != "parent":
+            assert getattr(a, field.name) == getattr(b, field.name), field.name
+
+
+@pytest.fixture(scope="module")
+def unraced(problem):
+    """The run without racing, every game it played kept: (state, games)."""
+    played: list[tuple[int, Evaluation]] = []
+    plain = driver.play_candidate
+
+    def keep(problem, candidate, partner, on_tick=None):
+        game = plain(problem, candidate, partner, on_tick)
+        played.append((partner, game))
+        return game
+
+    driver.play_candidate = keep
+    try:
+        state = climb(problem, RACED, 1, race=False)
+    finally:
+        driver.play_candidate = plain
+    return state, played
+
+
+def test_no_game_scores_above_its_partners_ceiling(problem, unraced):
+    _, played = unraced
+    outcomes = {game.outcome for _, game in played}
+    assert WON in outcomes and (LOST in outcomes or None in outcomes)  # both kinds were played
+    for partner, game in played:
+        assert game.score(RACED) <= score_ceiling(problem.traces[partner], RACED)
+    won = [(k, g) for k, g in played if g.outcome == WON]
+    # the ceiling is close: a won game stands within the slack and its bending of it
+    assert min(score_ceiling(problem.traces[k], RACED) - g.score(RACED) for k, g in won) < 0.2
+
+
+def test_a_raced_run_is_the_run_and_plays_fewer_games(problem, unraced, monkeypatch):
+    state, played = unraced
+    count = []
+    plain = driver.play_candidate
+
+    def counted(problem, candidate, partner, on_tick=None):
+        count.append(partner)
+        return plain(problem, candidate, partner, on_tick)
+
+    monkeypatch.setattr(driver, "play_candidate", counted)
+    skipped: list[int] = []
+    raced = climb(problem, RACED, 1, race=True, skipped=skipped)
+    same_state(raced, state)
+    assert state.accepted > 0
+    assert len(count) < len(played)  # some mutant lost a game and played no more
+    assert skipped == [len(played) - len(count)]  # and the run says how many it skipped
+
+
+def test_a_raced_run_on_two_workers_is_the_serial_run(problem, unraced):
+    same_state(climb(problem, RACED, 2, race=True), unraced[0])
+
+
+def test_the_lower_quartile_races_too(problem):
+    """(The worst game's pool is raced by the same rule, and is exact more plainly.)"""
+    cfg = dataclasses.replace(RACED, pool_score="q25")
+    same_state(climb(problem, cfg, 1, race=True), climb(problem, cfg, 1, race=False))
+
+
+def game(score: float) -> Evaluation:
+    """A won game whose score is ``score`` under RACED (no bending saved: the exit rise)."""
+    return Evaluation(index=1, fitness=score, outcome=WON, ticks=1, rise=score,
+                      exit_rise=score)
+
+
+def test_a_mutant_is_out_once_its_ceilings_cannot_reach_the_bar():
+    race = Race(bar=0.9, ceilings=(1.0, 1.0, 1.0), cfg=RACED)
+    assert not race.lost([None, None, None])
+    assert not race.lost([game(0.75), None, None])  # (0.75 + 2) / 3 > 0.9
+    assert race.lost([game(0.65), None, None])  # (0.65 + 2) / 3 < 0.9
+    assert race.lost([game(1.0), game(0.5), None])
+    worst = Race(bar=0.9, ceilings=(1.0, 1.0, 1.0), cfg=dataclasses.replace(RACED,
+                                                                             pool_score="min"))
+    assert worst.lost([None, game(0.89), None]) and not worst.lost([game(0.9), None, None])
+
+
+def test_a_raced_out_mutant_scores_below_every_bar():
+    out = raced_out([game(0.3)])
+    assert out.raced_out and out.score(RACED) == -math.inf and math.isnan(out.rise)
+
+
+def test_racing_is_taken_only_where_it_is_exact(problem):
+    assert raceable(problem, RACED)
+    assert not raceable(problem, dataclasses.replace(RACED, win_height="ball"))
+    assert not raceable(problem, dataclasses.replace(RACED, compare="mean"))
+    assert not raceable(problem, dataclasses.replace(RACED, strategy="cma", children=1))
+    alone = dataclasses.replace(problem, traces=problem.traces[:1])
+    assert not raceable(alone, RACED)
