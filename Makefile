@@ -94,7 +94,8 @@ $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 # partner-pool robots: each mutant plays every training trace of its experiment, with the
 # touch gene and the latch, and the presence weight (the initiator gene) starting at 0, so the
 # wave starts on the touch of the release (README, "Partners"). `make all` makes the low one
-# (about 8.5 min for 400 mutants on two cores); `make partners` the high one too
+# (5-7 min for 400 mutants on two cores, its mutants raced); `make partners` the high one too
+# (both in `make all` took it to 22.5 min from a fresh clone, over its 20)
 PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0 --ball-weight 0
 PARTNER_BUDGET ?= --evaluations 400
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
