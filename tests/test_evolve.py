@@ -401,6 +401,14 @@ def test_resume_after_sigkill_equals_an_uninterrupted_run(runner, short_trace, t
     assert read_artefact(killed).meta["done"]
 
 
+def hears_ctrl_c() -> None:
+    """(In a test's child, before it starts.) SIGINT to its default action, as a terminal's
+    foreground job has it: a job a shell starts in the background (``cmd &``, as a CI runner
+    may) starts with SIGINT ignored, and Python leaves an ignored SIGINT ignored, so the
+    Ctrl-C sent to the child would go unheard and the run end normally."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _children(pid: int) -> set[int]:
     """The processes whose parent is ``pid`` (Linux /proc)."""
     found = set()
@@ -456,7 +464,8 @@ def test_ctrl_c_on_two_workers_exits_130_leaves_nothing_and_resumes_to_the_same_
     stopped = tmp_path / "stopped.h5"
     command = [sys.executable, "-m", "anc_cli", *evolve_args(
         short_trace, stopped, *budget, "--workers", "2", "--checkpoint-seconds", "0")]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               preexec_fn=hears_ctrl_c)
     deadline, workers = time.monotonic() + 120, set()
     while time.monotonic() < deadline:
         workers |= {pid for pid in _children(process.pid) if _alive(pid)}

@@ -21,7 +21,7 @@ from anc_cli.stages.sweep import parse_grid, parse_seeds
 from anc_cli.store.format import read_artefact
 from anc_cli.store.trace import read_trace, write_trace
 from tests.dask_cluster import Cluster
-from tests.test_evolve import GOLDEN, ROOT, evolve_args, one_error_line, same_run
+from tests.test_evolve import GOLDEN, ROOT, evolve_args, hears_ctrl_c, one_error_line, same_run
 
 BUDGET = ["--evaluations", "8", "--children", "2"]
 
@@ -91,7 +91,7 @@ def test_an_interrupted_sweep_resumes_to_the_same_runs(runner, short_trace, seri
     command = [sys.executable, "-m", "anc_cli", *sweep_args(
         short_trace, tmp_path, "0-1", "--workers", "2", "--checkpoint-seconds", "0")]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                               text=True)
+                               text=True, preexec_fn=hears_ctrl_c)
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not _under_way(tmp_path / "seed-0.h5"):
         time.sleep(0.05)
