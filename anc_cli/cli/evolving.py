@@ -135,8 +135,10 @@ def evolve(
 
     A mutation-selection hill climber: each mutant replays the whole trace; it replaces the
     parent if its score (the ball's rise, m; a win's, with --win-height exit, the gap's exit,
-    plus --effort-cost per bend-second it saved) is at least the parent's. Results depend only
-    on --seed, never on --workers or --scheduler. Without --resume an existing --out is replaced.
+    plus --effort-cost per bend-second it saved) is at least the parent's. Against several
+    traces each mutant plays every one, and (with --win-height exit) stops once no game left
+    can bring it to the parent's score: the same run, fewer games. Results depend only on
+    --seed, never on --workers or --scheduler. Without --resume an existing --out is replaced.
     """
     writable(out, "--out")
     request = request_of(ctx.params)
