@@ -24,7 +24,7 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 
 from anc_cli.evolve.climber import Candidate, ClimbState, StopRule, Strategy
 from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled, raced_out
-from anc_cli.evolve.race import Race
+from anc_cli.evolve.race import Race, race_ceilings
 
 
 class ClusterError(RuntimeError):
@@ -161,11 +161,13 @@ class Running:
                 if games[i] is None:
                     raise RuntimeError("a game still wanted was abandoned")  # a bug
                 start = i - i % partners
-                if race.lost(games[start:start + partners]):
-                    for other in self.futures[start:start + partners]:
-                        if waiting.pop(other, None) is not None:
-                            other.cancel()  # (a game being played is abandoned instead)
-                            self.skipped += 1
+                # as in _play, a mutant whose games are all played is pooled, not raced out
+                left = [f for f in self.futures[start:start + partners] if f in waiting]
+                if left and race.lost(games[start:start + partners]):
+                    for other in left:
+                        del waiting[other]
+                        other.cancel()  # (a game being played is abandoned instead)
+                    self.skipped += len(left)
                     if self.abandon is not None:
                         self.abandon(self.candidates[i // partners])
         return games
@@ -268,6 +270,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
     if not climber.lookahead:  # (cma) each generation is made from the last one's scores
         ahead = 1
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
+    ceilings = race_ceilings(evaluator.problem, climber.cfg) if race else None
     evaluator.supersede(climber.state.accepted)  # a resumed run starts at its own parent
     try:
         while not (reasons := stop.reasons(climber.state, time.monotonic() - began,
@@ -275,8 +278,8 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
             while len(flight) < min(ahead, _generations_left(climber, stop)):
                 flight.append(evaluator.submit(climber.ask(len(flight))))
             generation = flight.popleft()
-            bar = Race.of(evaluator.problem, climber.cfg, climber.state.parent_score) \
-                if race else None
+            bar = None if ceilings is None else \
+                Race(climber.state.parent_score, ceilings, climber.cfg)
             results = generation.results(bar)
             evaluator.skipped += generation.skipped
             if climber.tell(generation.candidates, results):

@@ -54,6 +54,14 @@ def raceable(problem: Problem, cfg: EvolveConfig) -> bool:
             and cfg.win_height == "exit")
 
 
+def race_ceilings(problem: Problem, cfg: EvolveConfig) -> tuple[float, ...] | None:
+    """Each partner's :func:`score_ceiling`, worked out once a run (only the bar changes
+    between generations); None where racing is not exact (:func:`raceable`)."""
+    if not raceable(problem, cfg):
+        return None
+    return tuple(score_ceiling(t, cfg) for t in problem.traces)
+
+
 @dataclass(frozen=True)
 class Race:
     """One generation's bar (the parent's score), each partner's ceiling and the scoring."""
@@ -61,13 +69,6 @@ class Race:
     bar: float
     ceilings: tuple[float, ...]
     cfg: EvolveConfig
-
-    @classmethod
-    def of(cls, problem: Problem, cfg: EvolveConfig, bar: float) -> Race | None:
-        """The race for a generation that must reach ``bar``; None where racing is not exact."""
-        if not raceable(problem, cfg):
-            return None
-        return cls(bar, tuple(score_ceiling(t, cfg) for t in problem.traces), cfg)
 
     def lost(self, games: Sequence[Evaluation | None]) -> bool:
         """Whether a mutant with these games (one entry a partner, None for a game not played
