@@ -41,7 +41,7 @@ def test_root_help_lists_the_stages(runner):
 def test_version(runner):
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
-    assert result.output.strip() == f"anc {__version__}"
+    assert result.output.strip() == f"anc {__version__} (n-flop substeps in C)"  # built
 
 
 @pytest.mark.parametrize("kind", ["weights", "trace", "evolution", "trajectory"])

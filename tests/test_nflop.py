@@ -116,8 +116,60 @@ def test_outside_neurons_drive_through_input_weights():
         NFlop(NFlopConfig(n=5), np.zeros((2, 4)))
 
 
+@pytest.fixture(params=["C", "Python"])
+def kernel(request, monkeypatch):
+    """Each test of the running n-flop's tick runs with its substeps in C (the build's) and
+    in Python (a build without a C compiler)."""
+    from anc_cli.brain import nflop
+
+    if request.param == "Python":
+        monkeypatch.setattr(nflop, "_compiled_substeps", None)
+    return request.param
+
+
+def test_the_c_substeps_are_built():
+    """The package's build compiles them here (setup.py; a build without a compiler falls back
+    to the Python loop, and this says so)."""
+    from anc_cli.brain import nflop
+
+    assert nflop.KERNEL == "C" and nflop._compiled_substeps is not None
+
+
+def test_the_c_substeps_give_the_python_loops_bits():
+    """The C substeps against the Python loop, compared with == on 20,000 random cases: 2 to
+    9 neurons, 1 to 11 substeps, drives from calm to so large that exp overflows."""
+    from anc_cli.brain import nflop
+
+    draw = np.random.default_rng(5)
+    for case in range(20000):
+        n, substeps = int(draw.choice([2, 3, 5, 9])), int(draw.integers(1, 12))
+        values = draw.random(n).tolist()
+        excitations = draw.normal(0.0, 10 ** draw.uniform(-2, 3), n).tolist()
+        kicks = draw.normal(0.0, 0.3, n * substeps).tolist()
+        rate, minus_gain = float(draw.random()), -float(draw.uniform(0.0, 100.0))
+        neurons = list(enumerate(excitations))
+        try:
+            loop = nflop._substeps(list(values), neurons, kicks, rate, minus_gain)
+        except OverflowError:
+            loop = nflop._substeps(list(values), neurons, kicks, rate, minus_gain,
+                                   nflop._sigmoid_of_minus)
+        assert nflop._compiled_substeps(values, excitations, kicks, rate, minus_gain) == loop, \
+            case
+
+
+def test_the_c_substeps_refuse_mismatched_inputs():
+    from anc_cli.brain import nflop
+
+    with pytest.raises(ValueError, match="excitations"):
+        nflop._compiled_substeps([0.5] * 3, [1.0] * 2, [0.0] * 3, 0.1, -10.0)
+    with pytest.raises(ValueError, match="kicks"):
+        nflop._compiled_substeps([0.5] * 3, [1.0] * 3, [0.0] * 4, 0.1, -10.0)
+    with pytest.raises(TypeError):
+        nflop._compiled_substeps([0.5] * 3, [1.0] * 3, ["a"] * 3, 0.1, -10.0)
+
+
 @pytest.mark.parametrize("n", [5, 3])
-def test_the_scalar_tick_gives_the_batched_ticks_bits(n):
+def test_the_scalar_tick_gives_the_batched_ticks_bits(n, kernel):
     """advance_scalar (what a running n-flop does) against advance (numpy), compared with ==
     on 2,000 random states, drives, K values and noise streams, from calm to saturated."""
     from anc_cli.brain.nflop import advance, advance_scalar, tick_kicks
@@ -143,7 +195,7 @@ def test_the_scalar_sigmoid_is_scipys_bit_for_bit():
     assert expit_scalar(-800.0) == expit(-800.0) == 0.0 and expit_scalar(800.0) == 1.0
 
 
-def test_a_saturated_net_input_gives_scipys_zero():
+def test_a_saturated_net_input_gives_scipys_zero(kernel):
     """A drive so negative that exp overflows in the scalar sigmoid: the same bits as numpy."""
     from anc_cli.brain.nflop import advance, advance_scalar, tick_kicks
 

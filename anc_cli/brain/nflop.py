@@ -24,7 +24,9 @@ with tau = 1 tick follow the continuous dynamics instead.
 A running :class:`NFlop` ticks in scalar arithmetic (:func:`advance_scalar`): for 3 or 5
 neurons numpy's per-call cost is most of the work. It does the operations of :func:`advance`
 (which batches many n-flops for statistics) in the same order, so it gives the same bits
-(``tests/test_nflop.py`` checks ``==`` on random inputs).
+(``tests/test_nflop.py`` checks ``==`` on random inputs). Its substeps run in C where the
+package was built with a C compiler (``anc_cli/brain/_nflop.c``, the same operations in the
+same order: the same bits, a tenth of the time), else in Python (:data:`KERNEL` says which).
 """
 
 from __future__ import annotations
@@ -38,6 +40,12 @@ import numpy as np
 from scipy.special import expit
 
 from anc_cli.brain.training import winner_take_all
+
+try:  # built by setup.py where a C compiler was found
+    from anc_cli.brain._nflop import substeps as _compiled_substeps
+except ImportError:  # pragma: no cover - a build without one: the Python loop, the same bits
+    _compiled_substeps = None
+KERNEL = "Python" if _compiled_substeps is None else "C"  # where the n-flops' substeps run
 
 WIN_ABOVE = 0.9  # a settled winner's output is above this ...
 LOSE_BELOW = 0.1  # ... and every other output below this
@@ -110,7 +118,10 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
     and would give other bits) and the sigmoid written out as
     :func:`expit_scalar` computes it (``-gain * x`` is ``-(gain * x)`` to the bit)."""
     rate, minus_gain = 1.0 / (cfg.tau * cfg.substeps), -cfg.gain
-    neurons = list(enumerate([k + d for d in drive]))  # (i, K + drive_i)
+    excitations = [k + d for d in drive]  # K + drive_i
+    if _compiled_substeps is not None:
+        return _compiled_substeps(outputs, excitations, kicks, rate, minus_gain)
+    neurons = list(enumerate(excitations))
     try:
         return _substeps(list(outputs), neurons, kicks, rate, minus_gain)
     except OverflowError:  # a net input so negative that exp overflows: expit gives 0 there

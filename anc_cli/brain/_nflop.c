@@ -1,0 +1,112 @@
+/* The n-flop's Euler substeps (anc_cli.brain.nflop._substeps) in C doubles.
+ *
+ * The same operations in the same order as the Python loop, so the same bits: per substep
+ * the total of the outputs left to right, then for each neuron
+ *     x = minus_gain * (((excitation_i + kick_i) + y_i) - total)
+ *     y_i = y_i + rate * (1 / (1 + exp(x)) - y_i)
+ * with the C library's exp, the one Python's math.exp calls. Where exp(x) overflows, C gives
+ * inf and the sigmoid 0, as scipy's expit does (Python raises there, and the Python loop
+ * falls back to expit). Built with -ffp-contract=off: no fused multiply-add, which would round
+ * once where Python rounds twice. tests/test_nflop.py checks == against the Python loop.
+ *
+ * For 3 or 5 neurons, this is what a tick of the n-flops costs in Python (about 15 us of a
+ * 240-us tick) that numpy cannot batch: each substep reads the last one.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+#define MAX_NEURONS 64
+
+static int read_doubles(PyObject *seq, double *out, Py_ssize_t count, const char *what)
+{
+    PyObject *fast = PySequence_Fast(seq, what);
+    if (fast == NULL)
+        return -1;
+    if (PySequence_Fast_GET_SIZE(fast) != count) {
+        PyErr_Format(PyExc_ValueError, "%s: %zd numbers, expected %zd", what,
+                     PySequence_Fast_GET_SIZE(fast), count);
+        Py_DECREF(fast);
+        return -1;
+    }
+    PyObject **items = PySequence_Fast_ITEMS(fast);
+    for (Py_ssize_t i = 0; i < count; i++) {
+        out[i] = PyFloat_AsDouble(items[i]);
+        if (out[i] == -1.0 && PyErr_Occurred()) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    }
+    Py_DECREF(fast);
+    return 0;
+}
+
+/* substeps(values, excitations, kicks, rate, minus_gain) -> list of the new values.
+ * values, excitations: n floats (K + drive_i); kicks: a multiple of n, substep by substep. */
+static PyObject *substeps(PyObject *self, PyObject *args)
+{
+    PyObject *values_in, *excitations_in, *kicks_in;
+    double rate, minus_gain;
+    if (!PyArg_ParseTuple(args, "OOOdd", &values_in, &excitations_in, &kicks_in, &rate,
+                          &minus_gain))
+        return NULL;
+    Py_ssize_t n = PyObject_Length(values_in);
+    Py_ssize_t kick_count = PyObject_Length(kicks_in);
+    if (n < 0 || kick_count < 0)
+        return NULL;
+    if (n < 1 || n > MAX_NEURONS || kick_count % n != 0) {
+        PyErr_Format(PyExc_ValueError, "%zd neurons and %zd kicks", n, kick_count);
+        return NULL;
+    }
+    double values[MAX_NEURONS], excitations[MAX_NEURONS];
+    double *kicks = PyMem_Malloc((size_t)(kick_count > 0 ? kick_count : 1) * sizeof(double));
+    if (kicks == NULL)
+        return PyErr_NoMemory();
+    if (read_doubles(values_in, values, n, "values") < 0 ||
+        read_doubles(excitations_in, excitations, n, "excitations") < 0 ||
+        read_doubles(kicks_in, kicks, kick_count, "kicks") < 0) {
+        PyMem_Free(kicks);
+        return NULL;
+    }
+    for (Py_ssize_t start = 0; start < kick_count; start += n) {
+        double total = values[0]; /* left to right, as numpy sums fewer than 8 numbers */
+        for (Py_ssize_t i = 1; i < n; i++)
+            total += values[i];
+        for (Py_ssize_t i = 0; i < n; i++) {
+            double y = values[i];
+            double x = minus_gain * (((excitations[i] + kicks[start + i]) + y) - total);
+            double target = 1.0 / (1.0 + exp(x));
+            values[i] = y + rate * (target - y);
+        }
+    }
+    PyMem_Free(kicks);
+    PyObject *out = PyList_New(n);
+    if (out == NULL)
+        return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *value = PyFloat_FromDouble(values[i]);
+        if (value == NULL) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyList_SET_ITEM(out, i, value);
+    }
+    return out;
+}
+
+static PyMethodDef methods[] = {
+    {"substeps", substeps, METH_VARARGS,
+     "substeps(values, excitations, kicks, rate, minus_gain) -> list: the n-flop's Euler "
+     "substeps (anc_cli.brain.nflop._substeps), the same bits."},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "_nflop", "The n-flop's Euler substeps in C (same bits).", -1,
+    methods,
+};
+
+PyMODINIT_FUNC PyInit__nflop(void)
+{
+    return PyModule_Create(&module);
+}
