@@ -7,11 +7,15 @@
   evaluation that costs its physics and nothing more. The ratio against the same number of
   steps of a world at rest (the first release's measure) is printed beside it;
 - ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1
-  (the runs taken in turn, best of 3 each), two mutants a generation (two independent
+  (the runs taken in turn, best of 7 each; the other workers lines best of 3), two mutants a
+  generation (two independent
   games); the same for ``--children 1`` with both comparisons (``stored``, the default: the
   second worker evaluates the next generation speculatively; ``mean``: it replays the parent
   beside the mutant), and for ``--children 1`` against two partners (the shipped low trace and
   a training bot: two games a mutant);
+- ``two cores' ceiling``: the same games played by one worker process alone and by each of
+  two at once, no run around them: what this machine's second core gives, the most any
+  workers ratio can read (:func:`ceiling_side_by_side`);
 - ``racing``: mutants per second of a (1+1) against four low training partners, with
   ``make all``'s scoring, from a parent that wins them (every W3 row favouring *right*), its
   mutants raced (a mutant that can no longer reach the bar plays no more games) and not, in
@@ -27,6 +31,7 @@ from __future__ import annotations
 import copy
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -60,9 +65,10 @@ def best_of(measure: Callable[[], float], repeats: int = REPEATS) -> float:
     return min(measure() for _ in range(repeats))
 
 
-def workers_side_by_side(p: Problem, cfg: EvolveConfig) -> tuple[float, float]:
+def workers_side_by_side(p: Problem, cfg: EvolveConfig, repeats: int = 3
+                         ) -> tuple[float, float]:
     """Mutants per second of the first ``EVALUATIONS`` mutants of a run with 1 worker and
-    with 2, the two runs taken in turn (best of ``REPEATS`` each, :func:`side_by_side`), so
+    with 2, the two runs taken in turn (best of ``repeats`` each, :func:`side_by_side`), so
     that the ratio of the two is measured side by side."""
     genes = initial_of(p)
     state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
@@ -76,8 +82,39 @@ def workers_side_by_side(p: Problem, cfg: EvolveConfig) -> tuple[float, float]:
             run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
             return time.perf_counter() - start
 
-        best = side_by_side({"1": lambda: seconds(one), "2": lambda: seconds(two)}, 3)
+        best = side_by_side({"1": lambda: seconds(one), "2": lambda: seconds(two)}, repeats)
     return EVALUATIONS / best["1"], EVALUATIONS / best["2"]
+
+
+def _games_seconds(games: int) -> float:
+    """Seconds of ``games`` evaluations of the initial chromosome (noise 1, 2, ...) in this
+    process, its problem loaded first (outside the time)."""
+    p = problem()
+    genes = initial_of(p)
+    start = time.perf_counter()
+    for noise in range(1, games + 1):
+        evaluate(p, genes, noise)
+    return time.perf_counter() - start
+
+
+def ceiling_side_by_side(games: int = 12) -> float:
+    """What two cores give over one for independent work with no run around it: ``games``
+    evaluations in one worker process alone, and in each of two at once (in turn, best of 3
+    each); the ratio 2 * alone / together. The workers 2/1 ratios cannot beat it: it is this
+    machine's, not the code's (two busy cores of a virtual machine run slower than one)."""
+    with ProcessPoolExecutor(2) as pool:
+        list(pool.map(_games_seconds, [1, 1]))  # both workers started and warm
+
+        def alone() -> float:
+            return pool.submit(_games_seconds, games).result()
+
+        def together() -> float:
+            start = time.perf_counter()
+            list(pool.map(_games_seconds, [games, games]))
+            return time.perf_counter() - start
+
+        best = side_by_side({"alone": alone, "together": together}, 3)
+    return 2.0 * best["alone"] / best["together"]
 
 
 def racing_side_by_side() -> tuple[float, float, int]:
@@ -253,13 +290,16 @@ def main() -> None:
           f"as many steps of a world at rest {bare:.3f} s")
     print(f"evaluation/physics ratio: {full / inside:.2f}")
     print(f"evaluation/physics ratio against a world at rest: {full / bare:.2f}")
-    one, two = workers_side_by_side(p, EvolveConfig(children=2))
+    # the bar's line, best of 7 (of 3, it read 1.73 to 2.06 within an hour on this machine)
+    one, two = workers_side_by_side(p, EvolveConfig(children=2), REPEATS)
     print(f"mutants/s with --children 2, 1 worker: {one:.2f}, 2 workers: {two:.2f}")
     print(f"workers 2/1 ratio (children 2): {two / one:.2f}")
     for compare in ("stored", "mean"):
         one, two = workers_side_by_side(p, EvolveConfig(compare=compare))
         print(f"workers 2/1 ratio (children 1, {compare}): {two / one:.2f}   "
               f"({one:.2f} and {two:.2f} mutants/s)")
+    print(f"two cores' ceiling (two workers' independent games against one's): "
+          f"{ceiling_side_by_side():.2f}")
     pair = problem("traces/low.h5", "traces/low/train/bot-103.h5")  # two partners
     one, two = workers_side_by_side(pair, EvolveConfig())
     print(f"workers 2/1 ratio (children 1, 2 traces): {two / one:.2f}   "
