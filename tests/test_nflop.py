@@ -137,12 +137,15 @@ def test_the_c_substeps_are_built():
 
 def test_the_c_substeps_give_the_python_loops_bits():
     """The C substeps against the Python loop, compared with == on 20,000 random cases: 2 to
-    9 neurons, 1 to 11 substeps, drives from calm to so large that exp overflows."""
+    9 neurons (and 600, more than its stack holds), 1 to 11 substeps, drives from calm to so
+    large that exp overflows."""
     from anc_cli.brain import nflop
 
     draw = np.random.default_rng(5)
     for case in range(20000):
         n, substeps = int(draw.choice([2, 3, 5, 9])), int(draw.integers(1, 12))
+        if case % 1000 == 0:
+            n = 600
         values = draw.random(n).tolist()
         excitations = draw.normal(0.0, 10 ** draw.uniform(-2, 3), n).tolist()
         kicks = draw.normal(0.0, 0.3, n * substeps).tolist()

@@ -16,7 +16,7 @@
 #include <Python.h>
 #include <math.h>
 
-#define MAX_NEURONS 64
+#define ON_STACK 1024 /* doubles: a 5-flop's tick needs 60; more go on the heap */
 
 static int read_doubles(PyObject *seq, double *out, Py_ssize_t count, const char *what)
 {
@@ -54,18 +54,21 @@ static PyObject *substeps(PyObject *self, PyObject *args)
     Py_ssize_t kick_count = PyObject_Length(kicks_in);
     if (n < 0 || kick_count < 0)
         return NULL;
-    if (n < 1 || n > MAX_NEURONS || kick_count % n != 0) {
+    if (n < 1 || kick_count % n != 0) {
         PyErr_Format(PyExc_ValueError, "%zd neurons and %zd kicks", n, kick_count);
         return NULL;
     }
-    double values[MAX_NEURONS], excitations[MAX_NEURONS];
-    double *kicks = PyMem_Malloc((size_t)(kick_count > 0 ? kick_count : 1) * sizeof(double));
-    if (kicks == NULL)
+    double stack[ON_STACK];
+    Py_ssize_t needed = 2 * n + kick_count;
+    double *buffer = needed <= ON_STACK ? stack : PyMem_Malloc((size_t)needed * sizeof(double));
+    if (buffer == NULL)
         return PyErr_NoMemory();
+    double *values = buffer, *excitations = buffer + n, *kicks = buffer + 2 * n;
     if (read_doubles(values_in, values, n, "values") < 0 ||
         read_doubles(excitations_in, excitations, n, "excitations") < 0 ||
         read_doubles(kicks_in, kicks, kick_count, "kicks") < 0) {
-        PyMem_Free(kicks);
+        if (buffer != stack)
+            PyMem_Free(buffer);
         return NULL;
     }
     for (Py_ssize_t start = 0; start < kick_count; start += n) {
@@ -79,18 +82,16 @@ static PyObject *substeps(PyObject *self, PyObject *args)
             values[i] = y + rate * (target - y);
         }
     }
-    PyMem_Free(kicks);
     PyObject *out = PyList_New(n);
-    if (out == NULL)
-        return NULL;
-    for (Py_ssize_t i = 0; i < n; i++) {
+    for (Py_ssize_t i = 0; out != NULL && i < n; i++) {
         PyObject *value = PyFloat_FromDouble(values[i]);
-        if (value == NULL) {
-            Py_DECREF(out);
-            return NULL;
-        }
-        PyList_SET_ITEM(out, i, value);
+        if (value == NULL)
+            Py_CLEAR(out);
+        else
+            PyList_SET_ITEM(out, i, value);
     }
+    if (buffer != stack)
+        PyMem_Free(buffer);
     return out;
 }
 
