@@ -1,7 +1,7 @@
 """The package's one compiled part: the n-flop's Euler substeps (anc_cli/brain/_nflop.c).
 Everything else is in pyproject.toml. The extension is optional: where no C compiler is found
 the build goes on without it, and the n-flops run the Python loop, which gives the same bits
-(``anc info`` says which one runs)."""
+(``anc --version`` says which one runs)."""
 
 from setuptools import Extension, setup
 

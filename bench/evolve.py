@@ -8,11 +8,10 @@
   steps of a world at rest (the first release's measure) is printed beside it;
 - ``workers 2/1 ratio (children 2)``: the same mutants of one run with 2 workers and with 1
   (the runs taken in turn, best of 7 each; the other workers lines best of 3), two mutants a
-  generation (two independent
-  games); the same for ``--children 1`` with both comparisons (``stored``, the default: the
-  second worker evaluates the next generation speculatively; ``mean``: it replays the parent
-  beside the mutant), and for ``--children 1`` against two partners (the shipped low trace and
-  a training bot: two games a mutant);
+  generation (two independent games); the same for ``--children 1`` with both comparisons
+  (``stored``, the default: the second worker evaluates the next generation speculatively;
+  ``mean``: it replays the parent beside the mutant), and for ``--children 1`` against two
+  partners (the shipped low trace and a training bot: two games a mutant);
 - ``two cores' ceiling``: the same games played by one worker process alone and by each of
   two at once, no run around them: what this machine's second core gives, the most any
   workers ratio can read (:func:`ceiling_side_by_side`);

@@ -150,12 +150,7 @@ def test_the_c_substeps_give_the_python_loops_bits():
         excitations = draw.normal(0.0, 10 ** draw.uniform(-2, 3), n).tolist()
         kicks = draw.normal(0.0, 0.3, n * substeps).tolist()
         rate, minus_gain = float(draw.random()), -float(draw.uniform(0.0, 100.0))
-        neurons = list(enumerate(excitations))
-        try:
-            loop = nflop._substeps(list(values), neurons, kicks, rate, minus_gain)
-        except OverflowError:
-            loop = nflop._substeps(list(values), neurons, kicks, rate, minus_gain,
-                                   nflop._sigmoid_of_minus)
+        loop = nflop._python_substeps(values, excitations, kicks, rate, minus_gain)
         assert nflop._compiled_substeps(values, excitations, kicks, rate, minus_gain) == loop, \
             case
 

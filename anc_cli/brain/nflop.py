@@ -119,8 +119,14 @@ def advance_scalar(cfg: NFlopConfig, outputs: list[float], k: float, drive: list
     :func:`expit_scalar` computes it (``-gain * x`` is ``-(gain * x)`` to the bit)."""
     rate, minus_gain = 1.0 / (cfg.tau * cfg.substeps), -cfg.gain
     excitations = [k + d for d in drive]  # K + drive_i
-    if _compiled_substeps is not None:
-        return _compiled_substeps(outputs, excitations, kicks, rate, minus_gain)
+    substeps = _python_substeps if _compiled_substeps is None else _compiled_substeps
+    return substeps(outputs, excitations, kicks, rate, minus_gain)
+
+
+def _python_substeps(outputs: list[float], excitations: list[float], kicks: list[float],
+                     rate: float, minus_gain: float) -> list[float]:
+    """The substeps of :func:`advance_scalar` in Python (what ``_nflop.c`` does in C, with
+    the same arguments and the same bits): a new list of the outputs after them."""
     neurons = list(enumerate(excitations))
     try:
         return _substeps(list(outputs), neurons, kicks, rate, minus_gain)
