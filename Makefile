@@ -94,9 +94,8 @@ $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 
 # partner-pool robots: each mutant plays every training trace of its experiment, with the
 # touch gene and the latch, and the presence weight (the initiator gene) starting at 0, so the
-# wave starts on the touch of the release (README, "Partners"). `make all` makes both (5-7 min
-# each for 400 mutants on two cores, their mutants raced: `make all` took 19 min 6 s from a
-# fresh clone on 2026-12-16, within its 20); `make partners` makes just them
+# wave starts on the touch of the release (README, "Partners"). `make all` makes both (about
+# 5 min each for 400 mutants on two cores, their mutants raced); `make partners` makes just them
 PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0 --ball-weight 0
 PARTNER_BUDGET ?= --evaluations 400
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
@@ -158,18 +157,21 @@ golden: install
 
 # the shipped human traces (committed; `make traces` remakes them from the bots), and the
 # partner sets: for each experiment a training set that evolution reads and a held-out set it
-# never does, bots of a person's spread of habits (--habits wide), 20 s each. Seeds: low
-# 101-108 and 151-166, high 201-208 and 251-266 (README, "Partners")
+# never does, bots of a person's spread of habits, 20 s each: passive ones (--habits wide) for
+# low, busy ones who lift the ball themselves (--habits busy) for high. Seeds: low 101-108 and
+# 151-166, high 201-208 and 251-266 (README, "Partners")
 PARTNER_SEEDS_low_train := 101 102 103 104 105 106 107 108
 PARTNER_SEEDS_low_held-out := $(shell seq 151 166)
 PARTNER_SEEDS_high_train := 201 202 203 204 205 206 207 208
 PARTNER_SEEDS_high_held-out := $(shell seq 251 266)
+HABITS_low := wide
+HABITS_high := busy
 
 traces: install
 	$(ANC) record --bot low --seed 1 --seconds 20 --out traces/low.h5
 	$(ANC) record --bot high --seed 1 --seconds 20 --out traces/high.h5
 	$(foreach t,low high,$(foreach set,train held-out,$(foreach s,$(PARTNER_SEEDS_$(t)_$(set)),\
-		$(ANC) record --bot $(t) --habits wide --seed $(s) --seconds 20 --quiet \
+		$(ANC) record --bot $(t) --habits $(HABITS_$(t)) --seed $(s) --seconds 20 --quiet \
 			--out traces/$(t)/$(set)/bot-$(s).h5 &&)))true
 
 $(ART)/replay-%-straight.h5: traces/%.h5 $(STAMP)

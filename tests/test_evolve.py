@@ -619,10 +619,32 @@ def test_mutation_sizes_are_options_and_must_be_positive(runner, short_trace, tm
                                           "--w3-mutation-size", "0.3")).exit_code == 0
     evolve = read_evolution(out).evolve
     assert (evolve.mutation_size, evolve.w3_mutation_size) == (0.05, 0.3)
-    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
-                                                         "--evaluations", "2",
-                                                         "--w3-mutation-size", "0")))
-    assert "mutation sizes must be positive" in line
+    for size in ("--w3-mutation-size", "--touch-mutation-size"):
+        line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
+                                                             "--evaluations", "2", size, "0")))
+        assert "mutation sizes must be positive" in line and not (tmp_path / "x.h5").exists()
+
+
+def test_the_touch_gene_takes_its_own_mutation_size(runner, short_trace, tmp_path):
+    """--touch-mutation-size sets the touch threshold's step alone; a run made before it
+    existed stepped the threshold by mutation_size, and read back it still does, so its
+    accepted chromosomes rebuild exactly."""
+    layout = GeneLayout.for_robot(initiator_gene=True, touch_gene=True)
+    touch = layout.names().index("flop5_touch[0,0]")
+    widths = EvolveConfig(touch_mutation_size=0.5).widths(layout)
+    assert widths[touch] == 0.5 and widths[-1] == 0.5 and widths[-3] == 0.1  # touch, p, wave
+    assert EvolveConfig().widths(layout)[touch] == 0.1
+    out = tmp_path / "t.h5"
+    assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "30", "--seed",
+                                          "1", "--workers", "1", "--touch-gene",
+                                          "--mutation-size", "0.05")).exit_code == 0
+    artefact = read_artefact(out)
+    assert artefact.config["evolve"]["touch_mutation_size"] == 0.1
+    old = {k: v for k, v in artefact.config["evolve"].items() if k != "touch_mutation_size"}
+    write_artefact(out, "evolution", artefact.datasets, config=dict(artefact.config, evolve=old),
+                   seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
+                   summary=artefact.summary)
+    assert read_evolution(out).evolve.touch_mutation_size == 0.05
     assert not (tmp_path / "x.h5").exists()
 
 

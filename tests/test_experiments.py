@@ -7,6 +7,11 @@ waves markedly less than the low-trace robot of its seed, by mean |u - 0.5| and 
 of ticks in state 3, while the ball still rises: seed 0 (make all's); seeds 1 and 2 learn the
 fast lift instead (xfail, strict). With SPEC's 192 genes (seed 0) the busy-trace robot still
 bends less, but the share of ticks in state 3 is the 5-flop's, the same for both.
+
+Beside partners (issue 17), make all's partner robots: the passive partners' robot wins at
+least 80 % of its held-out partners for seeds 0, 1 and 2; the busy partners' robot does too
+and waves markedly less on its held-out partners than the passive partners' robot (experiment
+1 on partners never met) for seeds 0 and 1, and seed 2 neither (xfail, strict).
 """
 
 from __future__ import annotations
@@ -182,14 +187,17 @@ def test_the_low_partner_robot_wins_the_partners_it_never_met(seed, partner_robo
     assert held_out["fresh_win_rate"] >= HELD_OUT_BAR
 
 
-NO_LESS_WAVE_ON_PARTNERS = pytest.mark.xfail(
-    reason="the busy-partner robot wins its held-out partners but waves as much as the "
-           "low-partner robot (0.254, 0.242, 0.256 against 0.244, 0.249, 0.226 for seeds 0-2), "
-           "on every partner alike, even those the straight robot wins alone: README, "
-           "'Partners'", strict=True)
+# seed 2 keeps its touch threshold at 3.65 and the wave that spoils some busy partners' lifts:
+# between the release's readings and the robot that stands still lies a valley in which the
+# wave starts mid-lift and drops the ball, and steps of 0.1 do not cross it (README, "Partners")
+SEED_2_WAVES = pytest.mark.xfail(
+    reason="seed 2's busy-partner robot still waves (0.172 on its held-out partners, against "
+           "the passive partners' robot's 0.226) and wins 13 of the 20 and 32 of 40 on fresh "
+           "draws: README, 'Partners'", strict=True)
+HIGH_SEEDS = [0, 1, pytest.param(2, marks=SEED_2_WAVES)]
 
 
-@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("seed", HIGH_SEEDS)
 def test_the_high_partner_robot_wins_the_partners_it_never_met(seed, partner_robot):
     """At least 80 % of the 20 held-out high partners won, on the run's noise and on fresh
     draws."""
@@ -205,8 +213,7 @@ def mean_wave(held_out: dict) -> float:
     return sum(g["wave_activity"] for g in held_out["games"]) / len(held_out["games"])
 
 
-@pytest.mark.parametrize("seed", [pytest.param(s, marks=NO_LESS_WAVE_ON_PARTNERS)
-                                  for s in SEEDS])
+@pytest.mark.parametrize("seed", HIGH_SEEDS)
 def test_experiment_1_holds_on_partners_the_robots_never_met(seed, partner_robot):
     """Experiment 1 on held-out partners: the robot evolved beside busy partners waves
     markedly less (at most 2/3) on its held-out partners than the low-partner robot of its

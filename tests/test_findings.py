@@ -162,3 +162,40 @@ def test_nothing_is_judged_without_its_replays():
     for words in (LESS, FEWER, "still rises"):
         assert _holds(found, words) is None
     assert _holds(_findings(replay("high")), "lifts the ball out") is None
+
+
+def played(experiment: str, waves: list[float], robot: str | None = None,
+           folder: str = "held-out") -> Artefact:
+    """A partners artefact: ``robot`` (default ``evolved-<experiment>-partners``) on the
+    traces of ``<experiment>/<folder>``, one game a wave activity, every game won."""
+    robot = robot or f"evolved-{experiment}-partners"
+    traces = [f"traces/{experiment}/{folder}/bot-{k}.h5" for k in range(len(waves))]
+    return Artefact(path=Path(f"partners-{experiment}-{folder}-{robot}.h5"), kind="partners",
+                    schema=1, anc_version="test", created_utc="", seed=0, config={},
+                    inputs=[], summary={"artefact": f"artefacts/{robot}.h5",
+                                        "wins": len(waves), "traces": len(waves)},
+                    datasets={"games/trace": np.array(traces),
+                              "games/wave_activity": np.array(waves, dtype=float)})
+
+
+ON_PARTNERS = "busy partners waves markedly less on its held-out partners"
+
+
+@pytest.mark.parametrize("high_waves, holds", [([0.0, 0.0], True), ([0.10, 0.18], True),
+                                               ([0.16, 0.18], False), ([0.24, 0.25], False)])
+def test_experiment_1_on_partners_is_judged_on_the_held_out_games(high_waves, holds):
+    """The busy partners' robot against the passive partners' (mean 0.25 over its held-out
+    games): 0 and 0.14 (0.56 of it) hold, 0.17 (0.68) and 0.245 do not. Only the partner-pool
+    robots on the held-out sets count: the single-trace robots and the training sets do not."""
+    found = Collection(Path("."))
+    found.partners += [played("low", [0.20, 0.30]), played("high", high_waves),
+                       played("high", [0.0], robot="evolved-high"),
+                       played("low", [0.0], folder="train")]
+    verdict = _holds(findings(found), ON_PARTNERS)
+    assert verdict is bool(np.mean(high_waves) <= 2 / 3 * 0.25) and verdict is holds
+
+
+def test_experiment_1_on_partners_needs_both_partner_robots():
+    found = Collection(Path("."))
+    found.partners.append(played("high", [0.0]))
+    assert _holds(findings(found), ON_PARTNERS) is None

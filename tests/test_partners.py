@@ -265,6 +265,37 @@ def test_a_wide_high_bot_waits_before_its_first_bulge_and_holds_the_key_in_burst
     assert (narrow.bend[narrow.release_tick + 1:] == 1).all()  # the first release: held on
 
 
+def test_a_busy_bot_is_its_wide_self_with_a_busy_persons_bulges():
+    """busy draws what wide draws, in its order, but holds the bend key 1.5-3 s and lets go
+    at most 0.2 s: the same seed's squeeze, waits and release, other bulges."""
+    cfg = WorldConfig()
+    for seed in range(200):
+        wide, busy = (BotHabits.draw(np.random.default_rng(seed), cfg, spread)
+                      for spread in ("wide", "busy"))
+        assert dataclasses.replace(busy, bulge_hold_s=wide.bulge_hold_s,
+                                   bulge_pause_s=wide.bulge_pause_s) == wide
+        assert 1.5 <= busy.bulge_hold_s <= 3.0 and 0.0 <= busy.bulge_pause_s <= 0.2
+    wide, _ = record_bot("high", cfg, 206, 20, spread="wide")
+    busy, _ = record_bot("high", cfg, 206, 20, spread="busy")
+    assert busy.producer == "bot:high:busy" and busy.release_tick == wide.release_tick
+    assert np.array_equal(busy.move[:busy.release_tick], wide.move[:wide.release_tick])
+    assert (busy.bend != 0).sum() > (wide.bend != 0).sum()  # the key held down longer
+
+
+@pytest.mark.parametrize(("spread", "won"), [("wide", 3), ("busy", 8)])
+def test_busy_partners_lift_the_ball_themselves(spread, won):
+    """The paper's busy human does the work: beside a robot that stands straight, the 8 busy
+    bots of traces/high/train (seeds 201-208) lift the ball out in 20 s, where the same
+    seeds' wide bots lift 3 (their bulges pause, and the ball falls back)."""
+    cfg = WorldConfig()
+    outcomes = [record_bot("high", cfg, seed, 20, spread=spread)[1].outcome
+                for seed in range(201, 209)]
+    assert outcomes.count(WON) == won
+
+
+HABITS = {"low": "wide", "high": "busy"}  # the bots of traces/<experiment>/ (make traces)
+
+
 @pytest.mark.parametrize("experiment", ["low", "high"])
 def test_the_shipped_partner_sets(experiment):
     """8 training bots; 16 held-out bots and 4 games played through the recorder; one world;
@@ -273,7 +304,7 @@ def test_the_shipped_partner_sets(experiment):
     train = [read_trace(p) for p in sorted((folder / "train").glob("*.h5"))]
     held = {p.name: read_trace(p) for p in sorted((folder / "held-out").glob("*.h5"))}
     assert len(train) == 8 and len(held) == 20
-    assert {t.producer for t in train} == {f"bot:{experiment}:wide"}
+    assert {t.producer for t in train} == {f"bot:{experiment}:{HABITS[experiment]}"}
     assert sum(t.producer == "human" for t in held.values()) == 4
     assert {t.world for t in [*train, *held.values()]} == {WorldConfig()}
     keys = {(t.move.tobytes(), t.bend.tobytes()) for t in train}

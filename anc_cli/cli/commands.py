@@ -94,13 +94,14 @@ def pretrain(
 @app.command(epilog="Examples: anc record --out traces/mine.h5 ; "
              "anc record --controller artefacts/evolved-low.h5 --seconds 30 --out traces/mine.h5 ; "
              "anc record --bot low --seed 1 --out traces/low.h5 ; "
-             "anc record --bot high --habits wide --seed 201 --out traces/high/train/bot-201.h5")
+             "anc record --bot high --habits busy --seed 201 --out traces/high/train/bot-201.h5")
 def record(
     out: Annotated[Path, typer.Option("--out", help="Trace artefact to write.")],
     bot: Annotated[str | None, typer.Option("--bot", help="Scripted human: low or high.")] = None,
     habits: Annotated[str, typer.Option(
         "--habits", help="With --bot: narrow (the shipped traces' spread of squeezes, waits "
-        "and release heights) or wide (a person's, and pauses in the bulges).")]
+        "and release heights), wide (a person's, and pauses in the bulges) or busy (wide, "
+        "with a busy person's bulges: the key held 1.5-3 s, let go at most 0.2 s).")]
     = "narrow",
     controller: Annotated[Path | None, typer.Option(
         "--controller", help="Play beside this evolved robot (an evolution artefact).")] = None,

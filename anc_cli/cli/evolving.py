@@ -77,6 +77,10 @@ def evolve(
         "--w3-mutation-size", help="A mutated W3 gene (position -> 3-flop), or the "
         "initiator gene, changes by up to +- this.")]
     = EvolveConfig.w3_mutation_size,
+    touch_mutation_size: Annotated[float, typer.Option(
+        "--touch-mutation-size", help="With --touch-gene: a mutated touch threshold changes by "
+        "up to +- this (in summed readings).")]
+    = EvolveConfig.touch_mutation_size,
     win_height: Annotated[str, typer.Option(
         "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
         "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
@@ -171,6 +175,7 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
 
 
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
+                  "touch_mutation_size",
                   "win_height", "effort_cost", "pool_score", "strategy", "population",
                   "sigma0")  # the EvolveConfig fields the options set
 

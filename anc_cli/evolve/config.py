@@ -27,6 +27,7 @@ class EvolveConfig:
     mutation_rate: float = 0.10  # chance that a gene changes
     mutation_size: float = 0.10  # a wave gene's change is uniform in +- this
     w3_mutation_size: float = 0.50  # a W3 (or initiator) gene's change is uniform in +- this
+    touch_mutation_size: float = 0.10  # the touch gene's (a threshold in summed readings)
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
@@ -70,9 +71,9 @@ class EvolveConfig:
             raise ValueError(f"sigma0 must be positive, got {self.sigma0}")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
-        if self.mutation_size <= 0.0 or self.w3_mutation_size <= 0.0:
-            raise ValueError("mutation sizes must be positive, got "
-                             f"{self.mutation_size} and {self.w3_mutation_size}")
+        sizes = (self.mutation_size, self.w3_mutation_size, self.touch_mutation_size)
+        if min(sizes) <= 0.0:
+            raise ValueError(f"mutation sizes must be positive, got {', '.join(map(str, sizes))}")
 
     def widths(self, layout: GeneLayout) -> np.ndarray:
         """Each gene's mutation half-width, shape (layout.size,).
@@ -91,9 +92,14 @@ class EvolveConfig:
         before the share moves.
 
         The touch gene is a threshold in summed readings, whose pinned and released values lie
-        0.2 apart: it takes the wave genes' size."""
+        0.2 apart: by default it takes the wave genes' size. Beside busy partners who press
+        the ball into the body the robot stands still only with the threshold some 0.25 above
+        its start, and in between a wave started mid-lift drops the ball: steps of 0.1 do not
+        cross that, steps of 0.5 (``touch_mutation_size``) do, but beside passive partners
+        they jump as readily to a robot that holds the ball without waving, a plateau the
+        climber does not leave (README, "Partners")."""
         sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size,
-                 INITIATOR: self.w3_mutation_size, TOUCH: self.mutation_size}
+                 INITIATOR: self.w3_mutation_size, TOUCH: self.touch_mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
                                for block in layout.blocks])
 

@@ -7,7 +7,10 @@ are missing is reported as not measured rather than guessed.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from anc_cli.brain.controller import DEFAULT
 from anc_cli.report.collect import (
@@ -19,6 +22,7 @@ from anc_cli.report.collect import (
     state_shares,
     wave_share_touching,
 )
+from anc_cli.report.generalisation import set_name
 
 MARKEDLY_LESS = 2 / 3  # "markedly less wave": at most this fraction of the low robot's
 INTRINSIC_RANGE = (0.6, 0.8)  # the paper's "dark energy" share
@@ -78,7 +82,8 @@ def findings(found: Collection) -> list[Finding]:
     return [_lifts_out(low, run_low), _high_rises(high), _less_wave(low, high),
             _fewer_wave_ticks(low, high, evolved.get("high")),
             _default_mode(idle, [r for r in (low, high) if r is not None]),
-            _ball_starts_wave(low, high, evolved), _dark_energy(low, high)]
+            _ball_starts_wave(low, high, evolved), _dark_energy(low, high),
+            _less_wave_on_partners(found)]
 
 
 def _lifts_out(low, run_low) -> Finding:
@@ -119,6 +124,33 @@ def _markedly_less(claim: str, figure: str, low, high, unit: str = "") -> Findin
 def _less_wave(low, high) -> Finding:
     return _markedly_less("High-activity human: the robot stays upright with markedly less "
                           "wave, mean |u - 0.5|", "wave_activity", low, high)
+
+
+def held_out_games(found: Collection, experiment: str) -> Any | None:
+    """The partners artefact of ``evolved-<experiment>-partners`` on ``<experiment>/held-out``
+    (None if the folder has none)."""
+    return next((a for a in found.partners
+                 if Path(str(a.summary.get("artefact") or "")).stem ==
+                 f"evolved-{experiment}-partners"
+                 and set_name([str(t) for t in a["games/trace"]]) == f"{experiment}/held-out"),
+                None)
+
+
+def _less_wave_on_partners(found: Collection) -> Finding:
+    """Experiment 1 on partners never met: the partner-pool robots' mean |u - 0.5| over their
+    held-out games, the busy partners' robot against the passive partners'."""
+    claim = (f"High-activity partners never met: the robot evolved beside busy partners "
+             f"waves markedly less on its held-out partners than the one evolved beside "
+             f"passive partners, mean |u - 0.5| (here: at most {MARKEDLY_LESS:.0%} of it)")
+    low, high = held_out_games(found, "low"), held_out_games(found, "high")
+    if low is None or high is None:
+        return Finding(claim, "needs both partner robots played on their held-out sets", None)
+    lo, hi = (float(np.mean(a["games/wave_activity"])) for a in (low, high))
+    ratio = hi / lo if lo else float("inf")
+    wins = "; ".join(f"{name} won {a.summary['wins']} of {a.summary['traces']}"
+                     for name, a in (("busy", high), ("passive", low)))
+    return Finding(claim, f"{hi:.3f} vs {lo:.3f} (ratio {ratio:.2f}); {wins}",
+                   ratio <= MARKEDLY_LESS)
 
 
 def _fewer_wave_ticks(low, high, high_initiator: tuple[float, bool] | None) -> Finding:

@@ -6,11 +6,15 @@ passive wall; ``high`` keeps rolling bulges up the wall to lift the ball, moving
 whenever the squeeze slackens. Each bot's seed draws its reaction time, squeeze depth, settling
 time and the ball's release height, so traces of different seeds differ.
 
-Habits come in two spreads. ``narrow`` is the first release's (the shipped ``traces/*.h5``);
+Habits come in three spreads. ``narrow`` is the first release's (the shipped ``traces/*.h5``);
 ``wide`` spans what people did when they played by hand in the terminal (squeezes of 1-6 cm,
 waits of 0.3-3 s before the release, releases from tick 140 to 370) and, for ``high``, a
 delay before the first bulge and the bend key held and let go in turn (the bulge relaxes while
-it is up): the partners of ``traces/low/`` and ``traces/high/``.
+it is up): the partners of ``traces/low/``. ``busy`` is ``wide`` with a busy person's bulges
+(the key held 1.5-3 s, let go at most 0.2 s, so the ball does not fall back between them): the
+partners who lift the ball themselves, as the paper's busy human did, of ``traces/high/``. The
+two draw the same numbers in the same order, so a seed's ``busy`` bot is its ``wide`` one
+but for the bulges (and ``low`` makes no bulges: its ``busy`` and ``wide`` bots are one).
 """
 
 from __future__ import annotations
@@ -31,7 +35,9 @@ from anc_cli.sim.world import World, default_ball_start
 TOWARD, STILL = -1, 0
 
 
-SPREADS = ("narrow", "wide")
+SPREADS = ("narrow", "wide", "busy")
+BULGE_TIMING = {"wide": ((0.5, 3.0), (0.0, 0.8)),  # (hold, pause) ranges, s
+                "busy": ((1.5, 3.0), (0.0, 0.2))}
 
 
 @dataclass(frozen=True)
@@ -49,22 +55,23 @@ class BotHabits:
     @classmethod
     def draw(cls, rng: np.random.Generator, cfg: WorldConfig,
              spread: str = "narrow") -> BotHabits:
-        """Draw from the ``narrow`` ranges (the first release's, in its order of draws) or
-        the ``wide`` ones."""
+        """Draw from the ``narrow`` ranges (the first release's, in its order of draws), the
+        ``wide`` ones or the ``busy`` ones."""
         if spread == "narrow":
             return cls(reaction_s=float(rng.uniform(0.2, 1.0)),
                        squeeze_m=float(rng.uniform(0.025, 0.04)),
                        settle_s=float(rng.uniform(0.8, 1.5)),
                        release_height=float(cfg.release_height + rng.uniform(-0.05, 0.05)))
-        if spread != "wide":
+        if spread not in BULGE_TIMING:
             raise ValueError(f"habits must be one of {SPREADS}, got {spread!r}")
+        hold, pause = BULGE_TIMING[spread]
         return cls(reaction_s=float(rng.uniform(0.2, 2.0)),
                    squeeze_m=float(rng.uniform(0.012, 0.06)),
                    settle_s=float(rng.uniform(0.3, 3.0)),
                    release_height=float(cfg.release_height + rng.uniform(-0.08, 0.08)),
                    bulge_delay_s=float(rng.uniform(0.0, 1.5)),
-                   bulge_hold_s=float(rng.uniform(0.5, 3.0)),
-                   bulge_pause_s=float(rng.uniform(0.0, 0.8)))
+                   bulge_hold_s=float(rng.uniform(*hold)),
+                   bulge_pause_s=float(rng.uniform(*pause)))
 
 
 class Bot:

@@ -111,11 +111,13 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
 
 def _older_defaults(evolve: dict) -> dict:
     """The climber config of a run made before a setting existed, as that run behaved: W3
-    mutated by ``mutation_size`` like every gene (so its accepted chromosomes rebuild
-    exactly), a win scored the ball's centre, and bending cost nothing."""
+    mutated by ``mutation_size`` like every gene, and the touch gene by it too (so its
+    accepted chromosomes rebuild exactly), a win scored the ball's centre, and bending cost
+    nothing."""
     older = {"effort_cost": 0.0, "win_height": "ball"}
     if "mutation_size" in evolve:
         older["w3_mutation_size"] = evolve["mutation_size"]
+        older["touch_mutation_size"] = evolve["mutation_size"]
     return {**older, **evolve}
 
 
