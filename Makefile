@@ -34,7 +34,7 @@ CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
-.PHONY: install test test-long all bench clean traces golden paper partners sweep compare lock
+.PHONY: install test test-long all pipeline bench clean traces golden paper partners sweep compare lock
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
@@ -50,7 +50,15 @@ GENERALISATION := $(foreach t,low high,$(foreach s,$(SETS),$(foreach r,evolved s
 PARTNER_REPLAYS_low := $(foreach s,$(SETS),$(ART)/partners-low-$(s)-evolved-partners.h5)
 PARTNER_REPLAYS_high := $(foreach s,$(SETS),$(ART)/partners-high-$(s)-evolved-partners.h5)
 
-all: install $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
+# the pipeline, JOBS targets at once: the replays, the report and the pretraining run on one
+# core each, and beside an evolution (or each other) they use the core it leaves. Every result
+# is the same on any JOBS (each target's randomness is its own; an evolution's does not depend
+# on its workers or their load)
+JOBS ?= 2
+all: install
+	$(MAKE) --no-print-directory -j$(JOBS) pipeline
+
+pipeline: $(NETS) $(BASELINE_REPLAYS) $(EVOLVED) $(EVOLVED_REPLAYS) $(NOBALL_REPLAYS) \
 	$(GENERALISATION) $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5 \
 	$(PARTNER_REPLAYS_low) $(PARTNER_REPLAYS_high) $(REPORT)
 
