@@ -23,6 +23,7 @@ from anc_cli.report.collect import (
     wave_share_touching,
 )
 from anc_cli.report.generalisation import set_name
+from anc_cli.store.format import Artefact
 
 MARKEDLY_LESS = 2 / 3  # "markedly less wave": at most this fraction of the low robot's
 INTRINSIC_RANGE = (0.6, 0.8)  # the paper's "dark energy" share
@@ -126,7 +127,7 @@ def _less_wave(low, high) -> Finding:
                           "wave, mean |u - 0.5|", "wave_activity", low, high)
 
 
-def held_out_games(found: Collection, experiment: str) -> Any | None:
+def held_out_games(found: Collection, experiment: str) -> Artefact | None:
     """The partners artefact of ``evolved-<experiment>-partners`` on ``<experiment>/held-out``
     (None if the folder has none)."""
     return next((a for a in found.partners
