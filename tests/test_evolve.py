@@ -626,26 +626,31 @@ def test_mutation_sizes_are_options_and_must_be_positive(runner, short_trace, tm
 
 
 def test_the_touch_gene_takes_its_own_mutation_size(runner, short_trace, tmp_path):
-    """--touch-mutation-size sets the touch threshold's step alone; a run made before it
-    existed stepped the threshold by mutation_size, and read back it still does, so its
-    accepted chromosomes rebuild exactly."""
+    """--touch-mutation-size sets the touch threshold's step alone (W3's and the wave genes'
+    are their own); a run made before it existed stepped the threshold by mutation_size, and
+    read back it still does, so its accepted chromosomes rebuild exactly."""
     layout = GeneLayout.for_robot(initiator_gene=True, touch_gene=True)
-    touch = layout.names().index("flop5_touch[0,0]")
-    widths = EvolveConfig(touch_mutation_size=0.5).widths(layout)
-    assert widths[touch] == 0.5 and widths[-1] == 0.5 and widths[-3] == 0.1  # touch, p, wave
-    assert EvolveConfig().widths(layout)[touch] == 0.1
-    out = tmp_path / "t.h5"
+    blocks = layout.unravel(EvolveConfig(touch_mutation_size=0.5).widths(layout))
+    assert blocks["flop5_touch"].item() == 0.5 and np.all(blocks["wave_w0"] == 0.1)
+    assert blocks["flop5_ball"].item() == EvolveConfig.w3_mutation_size
+    assert layout.unravel(EvolveConfig().widths(layout))["flop5_touch"].item() == 0.1
+    out = tmp_path / "t.h5"  # as an older run behaved: the threshold stepped by mutation_size
     assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "30", "--seed",
                                           "1", "--workers", "1", "--touch-gene",
-                                          "--mutation-size", "0.05")).exit_code == 0
+                                          "--mutation-size", "0.05",
+                                          "--touch-mutation-size", "0.05")).exit_code == 0
     artefact = read_artefact(out)
-    assert artefact.config["evolve"]["touch_mutation_size"] == 0.1
     old = {k: v for k, v in artefact.config["evolve"].items() if k != "touch_mutation_size"}
     write_artefact(out, "evolution", artefact.datasets, config=dict(artefact.config, evolve=old),
                    seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
                    summary=artefact.summary)
-    assert read_evolution(out).evolve.touch_mutation_size == 0.05
-    assert not (tmp_path / "x.h5").exists()
+    record = read_evolution(out)
+    assert record.evolve.touch_mutation_size == record.evolve.mutation_size == 0.05
+    touch = record.layout.names().index("flop5_touch[0,0]")
+    assert record.state.parent[touch] != record.initial[touch]  # the threshold did move
+    rebuilt = chromosome_at(record.initial, record.state.history_evaluation[1:], record.evolve,
+                            record.seed, record.evolve.widths(record.layout))
+    assert np.array_equal(rebuilt, record.state.parent)
 
 
 def test_the_initiator_gene_is_evolved_stored_and_replayed(runner, short_trace, tmp_path):

@@ -7,7 +7,6 @@ are missing is reported as not measured rather than guessed.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,7 +21,7 @@ from anc_cli.report.collect import (
     state_shares,
     wave_share_touching,
 )
-from anc_cli.report.generalisation import set_name
+from anc_cli.report.generalisation import games_set, robot_name
 from anc_cli.store.format import Artefact
 
 MARKEDLY_LESS = 2 / 3  # "markedly less wave": at most this fraction of the low robot's
@@ -116,7 +115,11 @@ def _markedly_less(claim: str, figure: str, low, high, unit: str = "") -> Findin
     claim = f"{claim} (here: at most {MARKEDLY_LESS:.0%} of the low robot's)"
     if low is None or high is None:
         return Finding(claim, "needs both evolved replays", None)
-    lo, hi = low.figures[figure], high.figures[figure]
+    return _ratio_finding(claim, high.figures[figure], low.figures[figure], unit)
+
+
+def _ratio_finding(claim: str, hi: float, lo: float, unit: str = "") -> Finding:
+    """``hi`` against ``lo``: holds when it is at most ``MARKEDLY_LESS`` of it."""
     ratio = hi / lo if lo else float("inf")
     return Finding(claim, f"{hi:.3f} vs {lo:.3f} (ratio {ratio:.2f}){unit}",
                    ratio <= MARKEDLY_LESS)
@@ -131,10 +134,8 @@ def held_out_games(found: Collection, experiment: str) -> Artefact | None:
     """The partners artefact of ``evolved-<experiment>-partners`` on ``<experiment>/held-out``
     (None if the folder has none)."""
     return next((a for a in found.partners
-                 if Path(str(a.summary.get("artefact") or "")).stem ==
-                 f"evolved-{experiment}-partners"
-                 and set_name([str(t) for t in a["games/trace"]]) == f"{experiment}/held-out"),
-                None)
+                 if robot_name(a) == f"evolved-{experiment}-partners"
+                 and games_set(a) == f"{experiment}/held-out"), None)
 
 
 def _less_wave_on_partners(found: Collection) -> Finding:
@@ -147,11 +148,9 @@ def _less_wave_on_partners(found: Collection) -> Finding:
     if low is None or high is None:
         return Finding(claim, "needs both partner robots played on their held-out sets", None)
     lo, hi = (float(np.mean(a["games/wave_activity"])) for a in (low, high))
-    ratio = hi / lo if lo else float("inf")
-    wins = "; ".join(f"{name} won {a.summary['wins']} of {a.summary['traces']}"
-                     for name, a in (("busy", high), ("passive", low)))
-    return Finding(claim, f"{hi:.3f} vs {lo:.3f} (ratio {ratio:.2f}); {wins}",
-                   ratio <= MARKEDLY_LESS)
+    wins = "".join(f"; {name} won {a.summary['wins']} of {a.summary['traces']}"
+                   for name, a in (("busy", high), ("passive", low)))
+    return _ratio_finding(claim, hi, lo, wins)
 
 
 def _fewer_wave_ticks(low, high, high_initiator: tuple[float, bool] | None) -> Finding:

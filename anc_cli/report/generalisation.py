@@ -15,6 +15,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from anc_cli.report.collect import Collection
+from anc_cli.store.format import Artefact
 
 
 def set_name(traces: list[str]) -> str:
@@ -26,14 +27,25 @@ def set_name(traces: list[str]) -> str:
     return f"{folder.parent.name}/{folder.name}" if folder.parent.name else folder.name
 
 
+def robot_name(artefact: Artefact) -> str:
+    """Who played a partners artefact's games: the evolution artefact's stem, or the
+    baseline's name."""
+    s = artefact.summary
+    return Path(str(s.get("artefact") or "")).stem or str(s.get("controller"))
+
+
+def games_set(artefact: Artefact) -> str:
+    """The set a partners artefact's games were played on (:func:`set_name`)."""
+    return set_name([str(t) for t in artefact["games/trace"]])
+
+
 def rows(found: Collection) -> list[dict[str, Any]]:
     """One row per partners artefact, sorted by set and robot."""
     table = []
     for artefact in found.partners:
         s = artefact.summary
-        robot = Path(str(s.get("artefact") or "")).stem or str(s.get("controller"))
-        traces = [str(t) for t in artefact["games/trace"]]
-        row = {"set": set_name(traces), "robot": robot, "traces": int(s["traces"]),
+        row = {"set": games_set(artefact), "robot": robot_name(artefact),
+               "traces": int(s["traces"]),
                "wins": int(s["wins"]), "win_rate": float(s["win_rate"])}
         if "fresh_draws" in s:
             row.update(fresh_draws=int(s["fresh_draws"]), fresh_wins=int(s["fresh_wins"]),

@@ -35,9 +35,9 @@ from anc_cli.sim.world import World, default_ball_start
 TOWARD, STILL = -1, 0
 
 
-SPREADS = ("narrow", "wide", "busy")
 BULGE_TIMING = {"wide": ((0.5, 3.0), (0.0, 0.8)),  # (hold, pause) ranges, s
                 "busy": ((1.5, 3.0), (0.0, 0.2))}
+SPREADS = ("narrow", *BULGE_TIMING)
 
 
 @dataclass(frozen=True)
