@@ -546,17 +546,22 @@ def test_resume_with_another_seed_is_refused_and_keeps_the_file(runner, short_tr
     assert out.read_bytes() == before
 
 
+def made_before(run: Path, setting: str) -> None:
+    """Rewrite ``run`` as a run made before its climber had ``setting``: not in its config."""
+    artefact = read_artefact(run)
+    old = {k: v for k, v in artefact.config["evolve"].items() if k != setting}
+    write_artefact(run, "evolution", artefact.datasets, config=dict(artefact.config, evolve=old),
+                   seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
+                   summary=artefact.summary)
+
+
 def test_a_run_made_before_w3_had_its_own_mutation_size_rebuilds_its_history(
         runner, short_trace, tmp_path):
     """Such runs mutated W3 by ``mutation_size`` too; read back, they still do."""
     out = tmp_path / "e.h5"
     assert runner.invoke(app, evolve_args(short_trace, out, "--evaluations", "6", "--workers",
                                           "1", "--w3-mutation-size", "0.1")).exit_code == 0
-    artefact = read_artefact(out)
-    old = {k: v for k, v in artefact.config["evolve"].items() if k != "w3_mutation_size"}
-    write_artefact(out, "evolution", artefact.datasets, config=dict(artefact.config, evolve=old),
-                   seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
-                   summary=artefact.summary)
+    made_before(out, "w3_mutation_size")
     record = read_evolution(out)
     assert record.evolve.w3_mutation_size == record.evolve.mutation_size == 0.1
     last = len(record.state.history_evaluation) - 1
@@ -639,11 +644,7 @@ def test_the_touch_gene_takes_its_own_mutation_size(runner, short_trace, tmp_pat
                                           "1", "--workers", "1", "--touch-gene",
                                           "--mutation-size", "0.05",
                                           "--touch-mutation-size", "0.05")).exit_code == 0
-    artefact = read_artefact(out)
-    old = {k: v for k, v in artefact.config["evolve"].items() if k != "touch_mutation_size"}
-    write_artefact(out, "evolution", artefact.datasets, config=dict(artefact.config, evolve=old),
-                   seed=artefact.seed, inputs=artefact.inputs, meta=artefact.meta,
-                   summary=artefact.summary)
+    made_before(out, "touch_mutation_size")
     record = read_evolution(out)
     assert record.evolve.touch_mutation_size == record.evolve.mutation_size == 0.05
     touch = record.layout.names().index("flop5_touch[0,0]")
