@@ -34,7 +34,7 @@ CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
 PAPER_low := --evaluations 19000
 PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
 
-.PHONY: install test test-long all pipeline bench clean traces golden paper partners sweep compare lock
+.PHONY: install test test-long all pipeline bench clean traces golden paper partners sweep sweep-partners compare lock
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
@@ -144,6 +144,15 @@ sweep: install $(NETS)
 	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t).h5 \
 		--weights-dir $(ART) $(if $(PAPER_RULES_$(t)),$(PAPER_RULES_$(t)),$(BUDGET_$(t))) \
 		--held-out traces/$(t)/held-out $(SWEEP_ON) --out-dir $(SWEEP)/paper-rules/$(t) &&) true
+	$(ANC) report $(SWEEP) --out $(SWEEP)/report
+
+# the partner experiments over the sweep's seeds: make all's two partner-pool runs, each best
+# played against its held-out partners, then the statistics (README, "Partners": experiment 1
+# judged on the partners never met, and each robot by the 80 % bar)
+sweep-partners: install $(NETS)
+	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t)/train \
+		--weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) $(PARTNER_CONTROLLER) \
+		--held-out traces/$(t)/held-out $(SWEEP_ON) --out-dir $(SWEEP)/partners/$(t) &&) true
 	$(ANC) report $(SWEEP) --out $(SWEEP)/report
 
 # the optimisers compared on the low experiment over the sweep's seeds: the paper's (1+1)

@@ -290,3 +290,75 @@ def test_a_sweep_killed_with_sigkill_leaves_no_run_process_behind(short_trace, t
     while time.monotonic() < deadline and any(_alive(pid) for pid in runs):
         time.sleep(0.05)
     assert not any(_alive(pid) for pid in runs)
+
+
+@pytest.fixture(scope="module")
+def partner_sweep(tmp_path_factory) -> Path:
+    """Two seeds of each experiment evolved against a set of partners (``sets/<t>/train``:
+    the shipped trace and a bot, cut to 3 s after the release), each best played against
+    ``sets/<t>/held-out`` (two more bots)."""
+    from typer.testing import CliRunner
+
+    from anc_cli.config import WorldConfig
+    from anc_cli.sim.bots import record_bot
+    from tests.test_partners import cut
+
+    sets, folder = tmp_path_factory.mktemp("sets"), tmp_path_factory.mktemp("sweep")
+    for name, first in (("low", 101), ("high", 201)):
+        (sets / name / "train").mkdir(parents=True)
+        (sets / name / "held-out").mkdir()
+        shipped = read_trace(ROOT / "traces" / f"{name}.h5")
+        write_trace(sets / name / "train" / "shipped.h5", cut(shipped), seed=1)
+        for k, where in ((0, "train"), (1, "held-out"), (2, "held-out")):
+            bot, _ = record_bot(name, WorldConfig(), first + k, 12,
+                                spread="busy" if name == "high" else "wide")
+            write_trace(sets / name / where / f"bot-{first + k}.h5", cut(bot), seed=first + k)
+        result = CliRunner().invoke(app, [
+            "sweep", "--seeds", "0-1", "--out-dir", str(folder / "partners" / name),
+            "--draws", "1", "--quiet", "--trace", str(sets / name / "train"),
+            "--held-out", str(sets / name / "held-out"), "--weights-dir", str(GOLDEN),
+            "--evaluations", "2", "--touch-gene", "--workers", "2"])
+        assert result.exit_code == 0, result.output
+    return folder
+
+
+def test_partner_sweeps_are_judged_on_the_partners_they_never_met(runner, partner_sweep,
+                                                                  tmp_path):
+    """Runs evolved against a set are named by the set and paired by experiment; experiment 1
+    is judged on the held-out partners' wave, and each robot by the 80 % bar."""
+    from scipy import stats
+
+    result = runner.invoke(app, ["report", str(partner_sweep), "--out", str(tmp_path),
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    sweep = json.loads(result.stdout)["sweep"]
+    assert {g: d["trace"] for g, d in sweep["groups"].items()} == {
+        "partners/high": "high/train", "partners/low": "low/train"}
+    games = {name: [read_artefact(partner_sweep / "partners" / name / f"seed-{k}.held-out.h5")
+                    for k in range(2)] for name in ("high", "low")}
+    waves = {name: [float(np.mean(a["games/wave_activity"])) for a in found]
+             for name, found in games.items()}
+    for name in ("high", "low"):
+        described = sweep["groups"][f"partners/{name}"]["held_out_wave_activity"]
+        assert described["n"] == 2 and described["median"] == np.median(waves[name])
+    claims = {v["claim"]: v for v in sweep["verdicts"]}
+    wave = next(v for c, v in claims.items() if "held-out partners" in c and "wave" in c)
+    assert wave["groups"] == ["partners/high", "partners/low"] and wave["seeds"] == 2
+    assert wave["p_value"] == stats.mannwhitneyu(waves["high"], waves["low"],
+                                                 alternative="less").pvalue
+    assert not any("state 3" in c for c in claims)  # the replay plays one partner only
+    for name in ("high", "low"):
+        bar = next(v for c, v in claims.items() if c.startswith(f"{name.capitalize()}-activity"))
+        met = [a.summary["win_rate"] >= 0.8 for a in games[name]]
+        assert bar["seeds"] == 2 and bar["share_holding"] == np.mean(met)
+        assert bar["p_value"] == stats.binomtest(sum(met), 2, 0.5, alternative="greater").pvalue
+    assert "wave activity on the held-out partners" in (tmp_path / "report.md").read_text()
+
+
+def test_a_set_and_a_trace_of_one_experiment_are_not_paired():
+    from anc_cli.report.sweep import Group, _pairs
+
+    single = [Group("a/high", "high", {}), Group("a/low", "low", {})]
+    sets = [Group("a/high-set", "high/train", {}), Group("a/low-set", "low/train", {})]
+    assert [(h.name, lo.name) for h, lo in _pairs(single + sets)] == [
+        ("a/high", "a/low"), ("a/high-set", "a/low-set")]

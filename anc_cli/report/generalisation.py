@@ -17,6 +17,8 @@ from matplotlib.figure import Figure
 from anc_cli.report.collect import Collection
 from anc_cli.store.format import Artefact
 
+HELD_OUT_BAR = 0.8  # the partners issue's bar: the share of held-out partners a robot wins
+
 
 def set_name(traces: list[str]) -> str:
     """The folder of a set's traces (``low/held-out``), or ``mixed`` when they differ."""
@@ -95,7 +97,8 @@ def figure(found: Collection, out: Path, save) -> str | None:
             if "fresh_win_rate" in row:
                 ax.plot([x - width * 0.4, x + width * 0.4], [row["fresh_win_rate"]] * 2,
                         color="black", lw=2)
-    ax.axhline(0.8, color="gold", ls="--", lw=1, label="bar: 80 % of held-out partners")
+    ax.axhline(HELD_OUT_BAR, color="gold", ls="--", lw=1,
+               label=f"bar: {100 * HELD_OUT_BAR:.0f} % of held-out partners")
     ax.set_xticks(np.arange(len(sets)), sets)
     ax.set(ylim=(0, 1.05), ylabel="share of traces won",
            title="Win rate by set of partners (black tick: on fresh noise draws)")

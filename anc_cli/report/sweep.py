@@ -12,6 +12,13 @@ chance that a low run's value exceeds a high run's, ties half; 0.5 is no effect)
 of seeds for which the one-seed finding holds (paired by seed); the low robot's wins by a
 one-sided binomial test against a coin. Groups of one trace side by side (settings, or
 optimisers, set against each other) are compared measure by measure (:func:`comparisons`).
+
+Runs evolved against a set of partners (``anc sweep --trace traces/high/train``) are named by
+the set (``high/train``) and paired the same way, experiment by experiment, and judged as the
+pipeline's report judges its partner robots: experiment 1 by the wave on the held-out partners
+(their games' mean |u - 0.5|), and each robot by the partners issue's bar, at least
+:data:`~anc_cli.report.generalisation.HELD_OUT_BAR` of its held-out partners won, for more
+seeds than a coin would give (one-sided binomial).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from scipy import stats
 
 from anc_cli.report.collect import Trajectory
 from anc_cli.report.findings import MARKEDLY_LESS
+from anc_cli.report.generalisation import HELD_OUT_BAR, set_name
 from anc_cli.seeding import report_stream
 from anc_cli.stages.sweep import held_out_path, is_run_path, replay_path
 from anc_cli.store.format import Artefact, ArtefactError, read_artefact
@@ -37,6 +45,7 @@ MEASURES = {  # measure -> what it is
     "held_out_win_rate": "share of held-out partners won",
     "fresh_win_rate": "share of fresh noise draws won",
     "wave_activity": "wave activity, mean |u - 0.5|",
+    "held_out_wave_activity": "wave activity on the held-out partners, mean |u - 0.5|",
     "state3_share": "share of ticks in state 3 (the wave)",
 }
 
@@ -46,11 +55,22 @@ class Group:
     """One setting's runs: each seed's measures, and the setting."""
 
     name: str
-    trace: str  # the stem of the trace the runs were evolved on
+    trace: str  # what the runs were evolved on: a trace's stem, or a set's name (high/train)
     config: dict[str, Any]  # the runs' evolve and controller configs (their setting)
     seeds: list[int] = field(default_factory=list)
     values: dict[str, list[float | None]] = field(default_factory=dict)  # measure -> per seed
     unfinished: int = 0  # runs still under way, left out
+
+    @property
+    def experiment(self) -> str:
+        """``high`` or ``low`` for the shipped traces and sets: the trace, or the set's
+        experiment folder."""
+        return self.trace.split("/")[0]
+
+    @property
+    def partners(self) -> bool:
+        """Whether the runs were evolved against a set of partners."""
+        return "/" in self.trace
 
     @property
     def parent(self) -> str:
@@ -81,9 +101,9 @@ def groups(folder: Path) -> list[Group]:
         config = {k: run.config.get(k) for k in ("evolve", "controller")}
         where = path.parent
         name = str(where.relative_to(folder)) if where != folder else folder.name
-        group = found.setdefault(where, Group(name, _trace_stem(run), config,
+        group = found.setdefault(where, Group(name, _trained_on(run), config,
                                               values={m: [] for m in MEASURES}))
-        if config != group.config or _trace_stem(run) != group.trace:
+        if config != group.config or _trained_on(run) != group.trace:
             raise ArtefactError(path, f"is not of the setting of the other runs in {where}")
         if not run.meta.get("done") or not replay_path(path).exists():
             group.unfinished += 1
@@ -94,23 +114,31 @@ def groups(folder: Path) -> list[Group]:
     return list(found.values())
 
 
-def _trace_stem(run: Artefact) -> str:
+def _trained_on(run: Artefact) -> str:
+    """A run's trace's stem (``high``), or the name of its set of partners (``high/train``,
+    :func:`~anc_cli.report.generalisation.set_name`)."""
+    traces = run.summary.get("traces")
+    if isinstance(traces, list) and len(traces) > 1:
+        return set_name([str(t) for t in traces])
     return Path(str(run.summary.get("trace", "?"))).stem
 
 
 def _measures(path: Path, run: Artefact) -> dict[str, float | None]:
-    replay = Trajectory(read_artefact(replay_path(path), "trajectory"), _trace_stem(run),
+    replay = Trajectory(read_artefact(replay_path(path), "trajectory"),
+                        Path(str(run.summary.get("trace", "?"))).stem,
                         "anc").figures  # from its ticks, as the pipeline's report reads it
     held_out = held_out_path(path)
+    games = read_artefact(held_out, "partners") if held_out.exists() else None
     first_win = run.summary.get("first_win_evaluation")
     draws = replay.get("fresh_draws") or 0
     return {
         "first_win_evaluation": None if first_win is None else float(first_win),
         "best_fitness": float(run.summary["best_fitness"]),
-        "held_out_win_rate": (float(read_artefact(held_out, "partners").summary["win_rate"])
-                              if held_out.exists() else None),
+        "held_out_win_rate": None if games is None else float(games.summary["win_rate"]),
         "fresh_win_rate": replay["fresh_wins"] / draws if draws else None,
         "wave_activity": float(replay["wave_activity"]),
+        "held_out_wave_activity": (None if games is None
+                                   else float(np.mean(games["games/wave_activity"]))),
         "state3_share": float(replay.get("wave_share", 0.0)),
     }
 
@@ -155,6 +183,12 @@ def verdicts(found: list[Group]) -> list[Verdict]:
     """Each finding for each pair of experiments (high and low runs of one setting)."""
     judged = []
     for high, low in _pairs(found):
+        if high.partners:
+            judged += [_less("High-activity partners never met: markedly less wave on the "
+                             "held-out partners, mean |u - 0.5|",
+                             "held_out_wave_activity", high, low),
+                       _held_out_bar(high, (high, low)), _held_out_bar(low, (high, low))]
+            continue
         judged += [_less("High-activity human: markedly less wave, mean |u - 0.5|",
                          "wave_activity", high, low),
                    _less("High-activity human: markedly fewer ticks in state 3, the wave",
@@ -167,8 +201,9 @@ def _pairs(found: list[Group]) -> list[tuple[Group, Group]]:
     """The experiments to compare: a high and a low group side by side in one folder (the
     two experiments of one climber: their budgets and comparisons may differ by design, as
     ``make all``'s do)."""
-    return [(high, low) for high in found if high.trace == "high"
-            for low in found if low.trace == "low" and low.parent == high.parent]
+    return [(high, low) for high in found if high.experiment == "high"
+            for low in found if low.experiment == "low" and low.parent == high.parent
+            and low.partners == high.partners]
 
 
 def _paired(high: Group, low: Group, measure: str) -> list[tuple[float, float]]:
@@ -200,6 +235,21 @@ def _wins(low: Group, high: Group) -> Verdict:
                               alternative="greater").pvalue)
     return Verdict(claim, (high.name, low.name), "binomial (wins > 1/2)", p, None,
                    int(won.size), float(won.mean()), p < ALPHA)
+
+
+def _held_out_bar(group: Group, pair: tuple[Group, Group]) -> Verdict:
+    """The partners issue's bar across seeds: the share of seeds whose robot wins at least
+    :data:`HELD_OUT_BAR` of its held-out partners, tested against a coin."""
+    claim = (f"{group.experiment.capitalize()}-activity partners never met: the robot wins "
+             f"at least {100 * HELD_OUT_BAR:.0f} % of them")
+    rates = group.measure("held_out_win_rate")
+    test = "binomial (seeds > 1/2)"
+    names = (pair[0].name, pair[1].name)
+    if rates.size == 0:
+        return Verdict(claim, names, test, None, None, 0, None, None)
+    met = int((rates >= HELD_OUT_BAR).sum())
+    p = float(stats.binomtest(met, int(rates.size), 0.5, alternative="greater").pvalue)
+    return Verdict(claim, names, test, p, None, int(rates.size), met / rates.size, p < ALPHA)
 
 
 COMPARED = ("first_win_evaluation", "best_fitness", "held_out_win_rate")
