@@ -120,12 +120,16 @@ def _trained_on(run: Artefact) -> str:
     traces = run.summary.get("traces")
     if isinstance(traces, list) and len(traces) > 1:
         return set_name([str(t) for t in traces])
+    return _trace_stem(run)
+
+
+def _trace_stem(run: Artefact) -> str:
+    """The stem of the (first) trace a run was evolved on: the one its replay plays."""
     return Path(str(run.summary.get("trace", "?"))).stem
 
 
 def _measures(path: Path, run: Artefact) -> dict[str, float | None]:
-    replay = Trajectory(read_artefact(replay_path(path), "trajectory"),
-                        Path(str(run.summary.get("trace", "?"))).stem,
+    replay = Trajectory(read_artefact(replay_path(path), "trajectory"), _trace_stem(run),
                         "anc").figures  # from its ticks, as the pipeline's report reads it
     held_out = held_out_path(path)
     games = read_artefact(held_out, "partners") if held_out.exists() else None
@@ -187,7 +191,7 @@ def verdicts(found: list[Group]) -> list[Verdict]:
             judged += [_less("High-activity partners never met: markedly less wave on the "
                              "held-out partners, mean |u - 0.5|",
                              "held_out_wave_activity", high, low),
-                       _held_out_bar(high, (high, low)), _held_out_bar(low, (high, low))]
+                       _held_out_bar(high, high, low), _held_out_bar(low, high, low)]
             continue
         judged += [_less("High-activity human: markedly less wave, mean |u - 0.5|",
                          "wave_activity", high, low),
@@ -228,28 +232,27 @@ def _less(claim: str, measure: str, high: Group, low: Group) -> Verdict:
 def _wins(low: Group, high: Group) -> Verdict:
     claim = "Low-activity human: the robot lifts the ball out (its best run wins)"
     won = np.array([v is not None for v in low.values["first_win_evaluation"]])
-    if won.size == 0:
-        return Verdict(claim, (high.name, low.name), "binomial (wins > 1/2)", None, None, 0,
-                       None, None)
-    p = float(stats.binomtest(int(won.sum()), int(won.size), 0.5,
+    return _more_than_a_coin(claim, (high.name, low.name), "binomial (wins > 1/2)", won)
+
+
+def _more_than_a_coin(claim: str, names: tuple[str, str], test: str,
+                      held: np.ndarray) -> Verdict:
+    """A finding that holds for some seeds (``held``, a bool per seed), judged against a coin
+    by a one-sided binomial test."""
+    if held.size == 0:
+        return Verdict(claim, names, test, None, None, 0, None, None)
+    p = float(stats.binomtest(int(held.sum()), int(held.size), 0.5,
                               alternative="greater").pvalue)
-    return Verdict(claim, (high.name, low.name), "binomial (wins > 1/2)", p, None,
-                   int(won.size), float(won.mean()), p < ALPHA)
+    return Verdict(claim, names, test, p, None, int(held.size), float(held.mean()), p < ALPHA)
 
 
-def _held_out_bar(group: Group, pair: tuple[Group, Group]) -> Verdict:
-    """The partners issue's bar across seeds: the share of seeds whose robot wins at least
-    :data:`HELD_OUT_BAR` of its held-out partners, tested against a coin."""
+def _held_out_bar(group: Group, high: Group, low: Group) -> Verdict:
+    """The partners issue's bar across seeds for ``group`` (``high`` or ``low``): the share
+    of seeds whose robot wins at least :data:`HELD_OUT_BAR` of its held-out partners."""
     claim = (f"{group.experiment.capitalize()}-activity partners never met: the robot wins "
              f"at least {100 * HELD_OUT_BAR:.0f} % of them")
-    rates = group.measure("held_out_win_rate")
-    test = "binomial (seeds > 1/2)"
-    names = (pair[0].name, pair[1].name)
-    if rates.size == 0:
-        return Verdict(claim, names, test, None, None, 0, None, None)
-    met = int((rates >= HELD_OUT_BAR).sum())
-    p = float(stats.binomtest(met, int(rates.size), 0.5, alternative="greater").pvalue)
-    return Verdict(claim, names, test, p, None, int(rates.size), met / rates.size, p < ALPHA)
+    met = group.measure("held_out_win_rate") >= HELD_OUT_BAR
+    return _more_than_a_coin(claim, (high.name, low.name), "binomial (seeds > 1/2)", met)
 
 
 COMPARED = ("first_win_evaluation", "best_fitness", "held_out_win_rate")
