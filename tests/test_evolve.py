@@ -24,6 +24,7 @@ from anc_cli.evolve.climber import (
     HillClimber,
     StopRule,
     chromosome_at,
+    grown,
     mutation,
     noise_index,
 )
@@ -235,6 +236,52 @@ def test_the_history_rebuilds_every_accepted_chromosome_exactly():
     assert state.accepted > 3
     rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, 9, np.full(192, 0.1))
     assert np.array_equal(rebuilt, state.parent)
+
+
+def test_the_touch_step_widens_while_the_climber_stalls_and_is_back_once_the_score_rises():
+    """--touch-patience: after every 4 mutants without a better score the touch gene's step
+    grows by its size (capped), an accepted tie does not end the stall, a rise does; every
+    other gene keeps its step and the draws are the base step's, scaled. The history rebuilds
+    exactly, from its scores."""
+    layout = GeneLayout.for_robot(initiator_gene=True, touch_gene=True)
+    cfg = EvolveConfig(touch_patience=4)
+    widths, grows = cfg.widths(layout), cfg.grows(layout)
+    touch = layout.names().index("flop5_touch[0,0]")
+    assert np.flatnonzero(grows).tolist() == [touch]
+    assert not EvolveConfig().grows(layout).any()
+    wide = grown(widths, grows, cfg, 9)
+    assert wide[touch] == pytest.approx(3 * 0.1) and np.array_equal(np.delete(wide, touch),
+                                                                     np.delete(widths, touch))
+    assert grown(widths, grows, cfg, 1000)[touch] == pytest.approx(8 * 0.1)  # the cap
+    base, scaled = mutation(widths, cfg, 3, 5), mutation(wide, cfg, 3, 5)
+    assert np.array_equal(np.delete(base, touch), np.delete(scaled, touch))
+    assert scaled[touch] == pytest.approx(3 * base[touch])
+    initial = np.random.default_rng(0).normal(size=layout.size)
+    state = ClimbState.start(initial, result(0, 0.0), cfg)
+    climber = HillClimber(cfg, state, 4, widths, grows)  # seed 4 moves the touch gene in
+    # mutants 10 and 17, at 3 and 5 times its step
+    # rises: a tie at mutant 10 (kept, still stalled), a better score at 17 (the stall ends)
+    rises = {10: 0.0, 17: 0.5}
+    stalled = [*range(16), 16, 0, 1, 2, 3, 4, 5, 6]  # mutants 1..24: since the last rise
+    widest = 0.0
+    for i in range(1, 25):
+        (candidate,) = climber.ask()
+        step = grown(widths, grows, cfg, stalled[i - 1])
+        assert np.array_equal(candidate.genes, state.parent + mutation(step, cfg, 4, i)), i
+        widest = max(widest, abs(mutation(step, cfg, 4, i)[touch]))
+        climber.tell([candidate], [result(i, rises.get(i, -1.0))])
+    assert state.history_evaluation == [0, 10, 17] and widest > cfg.touch_mutation_size
+    rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, 4, widths, grows,
+                            state.history_score)
+    assert np.array_equal(rebuilt, state.parent)
+    fixed = chromosome_at(initial, state.history_evaluation[1:], cfg, 4, widths)
+    assert fixed[touch] != state.parent[touch]  # the grown steps are in it
+    with pytest.raises(ValueError, match="scores"):
+        chromosome_at(initial, state.history_evaluation[1:], cfg, 4, widths, grows)
+    with pytest.raises(ValueError, match="touch_patience"):
+        EvolveConfig(touch_patience=-1)
+    with pytest.raises(ValueError, match="cma"):
+        EvolveConfig(strategy="cma", touch_patience=5)
 
 
 def test_stop_rules():
@@ -652,6 +699,37 @@ def test_the_touch_gene_takes_its_own_mutation_size(runner, short_trace, tmp_pat
     rebuilt = chromosome_at(record.initial, record.state.history_evaluation[1:], record.evolve,
                             record.seed, record.evolve.widths(record.layout))
     assert np.array_equal(rebuilt, record.state.parent)
+
+
+def test_a_run_whose_touch_step_grows_resumes_on_two_workers_to_the_serial_run_and_replays(
+        runner, short_trace, tmp_path):
+    """--touch-patience through the command: two legs on two workers end where one serial
+    leg does (the stall is the history's, not the process's), the option is stored, and
+    every accepted chromosome replays to its stored fitness (rebuilt with its grown steps)."""
+    options = ["--seed", "1", "--touch-gene", "--touch-patience", "2"]
+    legs = tmp_path / "legs.h5"
+    for budget, more in (("12", []), ("30", ["--resume"])):
+        result = runner.invoke(app, evolve_args(short_trace, legs, "--evaluations", budget,
+                                                "--workers", "2", *options, *more))
+        assert result.exit_code == 0, result.output
+    serial = tmp_path / "serial.h5"
+    assert runner.invoke(app, evolve_args(short_trace, serial, "--evaluations", "30",
+                                          "--workers", "1", *options)).exit_code == 0
+    assert same_run(legs, serial)
+    record = read_evolution(serial)
+    assert record.evolve.touch_patience == 2
+    history = record.state.history_evaluation
+    gaps = np.diff(history)
+    assert len(history) >= 3 and gaps.max() > 3, "the test needs mutants asked after a stall"
+    for accepted in range(len(history)):
+        replayed = runner.invoke(app, ["replay", str(serial), "--accepted", str(accepted),
+                                       "--json", "-q"])
+        summary = json.loads(replayed.stdout)
+        assert summary["fitness"] == summary["stored_fitness"], accepted
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
+                                                         "--evaluations", "2", "--strategy",
+                                                         "cma", "--touch-patience", "3")))
+    assert "--touch-patience" in line and not (tmp_path / "x.h5").exists()
 
 
 def test_the_initiator_gene_is_evolved_stored_and_replayed(runner, short_trace, tmp_path):

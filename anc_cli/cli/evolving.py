@@ -81,6 +81,11 @@ def evolve(
         "--touch-mutation-size", help="With --touch-gene: a mutated touch threshold changes by "
         "up to +- this (in summed readings).")]
     = EvolveConfig.touch_mutation_size,
+    touch_patience: Annotated[int, typer.Option(
+        "--touch-patience", min=0, help="With --touch-gene: the touch threshold's step grows "
+        "by --touch-mutation-size after every this many mutants without a better score (up "
+        "to 8 times), and is back to it once the score rises (0: a fixed step).")]
+    = EvolveConfig.touch_patience,
     win_height: Annotated[str, typer.Option(
         "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
         "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
@@ -175,7 +180,7 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
 
 
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
-                  "touch_mutation_size",
+                  "touch_mutation_size", "touch_patience",
                   "win_height", "effort_cost", "pool_score", "strategy", "population",
                   "sigma0")  # the EvolveConfig fields the options set
 

@@ -11,7 +11,9 @@ unclipped rise still prefers a held ball to a dropped one. The fitness is what i
 Scores can be compared to a resolution (``resolution``, m). The parent's score is the one it
 had when accepted (``compare="stored"``, the paper's rule) or, with ``compare="mean"``, the
 mean of it and of a replay of the parent in every generation since (same noise as the
-generation's mutants), so a parent that won by a lucky draw is found out.
+generation's mutants), so a parent that won by a lucky draw is found out. With
+``touch_patience`` the touch gene's step widens while no mutant scores better (:func:`grown`),
+which depends on nothing but the history.
 
 Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
 from 1) draws its mutation from the stream (seed, "mutation", i) and its neuron noise from
@@ -23,6 +25,7 @@ replayed exactly from its index.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
 
@@ -45,10 +48,43 @@ def noise_index(index: int, cfg: EvolveConfig) -> int:
 
 def mutation(widths: np.ndarray, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
     """The change evaluation ``index`` makes to its parent, shape of ``widths`` (each gene's
-    half-width, :meth:`EvolveConfig.widths`)."""
+    half-width, :meth:`EvolveConfig.widths`, or :func:`grown` from them)."""
     rng = run_stream(seed, "mutation", index)
     changed = rng.random(widths.size) < cfg.mutation_rate
     return np.where(changed, rng.uniform(-widths, widths), 0.0)
+
+
+GROWTH_CAP = 8  # the most a growing step is multiplied by: 8 x 0.1 spans, from the touch
+# gene's start, every summed reading a game gives and more
+
+
+def grown(widths: np.ndarray, grows: np.ndarray | None, cfg: EvolveConfig,
+          stalled: int) -> np.ndarray:
+    """The half-widths of a mutant asked after ``stalled`` mutants without a better score:
+    the genes ``grows`` marks take their step times 1 + stalled // ``cfg.touch_patience``
+    (at most :data:`GROWTH_CAP`), the others their own (shape of ``widths``).
+
+    A variable neighbourhood, as in variable neighbourhood search: the step widens while the
+    near mutants fail and is back to its size once one scores better. Beside busy partners
+    the robot that stands still lies some 0.25 above the touch gene's start, across a
+    valley that steps of 0.1 never cross (README, "Partners"); a climber still climbing
+    never widens. The uniform draws are the same as at the base step, only scaled."""
+    if not cfg.touch_patience or grows is None:
+        return widths
+    factor = min(1 + stalled // cfg.touch_patience, GROWTH_CAP)
+    return np.where(grows, widths * factor, widths)
+
+
+def last_rises(evaluations: Sequence[int], scores: Sequence[float]) -> list[int]:
+    """For each accepted chromosome (evaluation indices ``evaluations``, the initial one first,
+    and their ``scores``), the evaluation at which the score last rose, up to it: an accepted
+    tie does not end a stall. The initial chromosome counts as a rise (index 0)."""
+    rises, rise = [], 0
+    for k, index in enumerate(evaluations):
+        if k and scores[k] > scores[k - 1]:
+            rise = index
+        rises.append(rise)
+    return rises
 
 
 
@@ -137,18 +173,23 @@ class HillClimber:
     lookahead = True  # a guess of the next generation holds while the parent is kept
 
     def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int,
-                 widths: np.ndarray) -> None:
+                 widths: np.ndarray, grows: np.ndarray | None = None) -> None:
+        """``widths``: each gene's half-width (:meth:`EvolveConfig.widths`); ``grows``: the
+        genes whose step widens while the climber stalls (:meth:`EvolveConfig.grows`)."""
         if widths.shape != state.parent.shape:
             raise ValueError(f"mutation widths of shape {widths.shape} for a chromosome of "
                              f"shape {state.parent.shape}")
         self.cfg, self.state, self.seed, self.widths = cfg, state, seed, widths
+        self.grows = grows
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
         """Generation ``ahead`` after the current one, from the current parent: its mutants,
         then ("mean") the parent itself with the same noise."""
         cfg, parent, version = self.cfg, self.state.parent, self.state.accepted
         first = self.state.evaluations + 1 + ahead * cfg.children
-        batch = [Candidate(i, parent + mutation(self.widths, cfg, self.seed, i),
+        rise = last_rises(self.state.history_evaluation, self.state.history_score)[-1]
+        batch = [Candidate(i, parent + mutation(grown(self.widths, self.grows, cfg, i - rise - 1),
+                                                cfg, self.seed, i),
                            noise_index(i, cfg), version=version)
                  for i in range(first, first + cfg.children)]
         if cfg.replays_parent:
@@ -176,12 +217,20 @@ class HillClimber:
 
 
 def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveConfig,
-                  seed: int, widths: np.ndarray) -> np.ndarray:
+                  seed: int, widths: np.ndarray, grows: np.ndarray | None = None,
+                  scores: Sequence[float] | None = None) -> np.ndarray:
     """The chromosome after the accepted mutations ``accepted_indices`` (in order), rebuilt
-    exactly from the seed: the history needs no stored genes."""
+    exactly from the seed: the history needs no stored genes. With a growing step
+    (``cfg.touch_patience``) each mutation's width depends on when the score last rose, so
+    ``scores`` (the history's, the initial chromosome's first) must be given."""
+    if cfg.touch_patience and grows is not None and scores is None:
+        raise ValueError("a run whose touch step grows is rebuilt from its scores too")
+    rises = (last_rises([0, *accepted_indices], scores) if scores is not None
+             else [0] * (len(accepted_indices) + 1))
     genes = initial.copy()
-    for index in accepted_indices:
-        genes = genes + mutation(widths, cfg, seed, index)
+    for k, index in enumerate(accepted_indices):
+        stalled = index - rises[k] - 1  # since its parent's last rise
+        genes = genes + mutation(grown(widths, grows, cfg, stalled), cfg, seed, index)
     return genes
 
 

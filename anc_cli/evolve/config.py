@@ -28,6 +28,9 @@ class EvolveConfig:
     mutation_size: float = 0.10  # a wave gene's change is uniform in +- this
     w3_mutation_size: float = 0.50  # a W3 (or initiator) gene's change is uniform in +- this
     touch_mutation_size: float = 0.10  # the touch gene's (a threshold in summed readings)
+    touch_patience: int = 0  # the touch gene's step grows by touch_mutation_size after every
+    # this many mutants without a better score, and is back to it once the score rises (0:
+    # never grows; see HillClimber)
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
@@ -69,6 +72,10 @@ class EvolveConfig:
                              f"{self.population}")
         if self.sigma0 <= 0.0:
             raise ValueError(f"sigma0 must be positive, got {self.sigma0}")
+        if self.touch_patience < 0:
+            raise ValueError(f"touch_patience must be >= 0, got {self.touch_patience}")
+        if self.strategy == "cma" and self.touch_patience:
+            raise ValueError("cma adapts its own step size: it takes no --touch-patience")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         sizes = (self.mutation_size, self.w3_mutation_size, self.touch_mutation_size)
@@ -102,6 +109,12 @@ class EvolveConfig:
                  INITIATOR: self.w3_mutation_size, TOUCH: self.touch_mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
                                for block in layout.blocks])
+
+    def grows(self, layout: GeneLayout) -> np.ndarray:
+        """Which genes' steps grow while the climber stalls (``touch_patience``): the touch
+        gene's, shape (layout.size,), bool."""
+        return np.concatenate([np.full(block.size, block.name == TOUCH and
+                                       self.touch_patience > 0) for block in layout.blocks])
 
     @property
     def replays_parent(self) -> bool:

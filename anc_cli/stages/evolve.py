@@ -146,7 +146,7 @@ def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
             return CMAStrategy(cfg, state, request.seed, initial)
         except ValueError as err:
             raise ArtefactError(request.out, f"cannot be resumed: {err}") from None
-    return HillClimber(cfg, state, request.seed, cfg.widths(layout))
+    return HillClimber(cfg, state, request.seed, cfg.widths(layout), cfg.grows(layout))
 
 
 @contextmanager

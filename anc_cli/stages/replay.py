@@ -231,6 +231,8 @@ def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, 
     if not 0 <= accepted < len(state.history_evaluation):
         raise ArtefactError(record.path, f"has accepted chromosomes 0 .. "
                                          f"{len(state.history_evaluation) - 1}, not {accepted}")
-    genes = chromosome_at(record.initial, state.history_evaluation[1:accepted + 1],
-                          record.evolve, record.seed, record.evolve.widths(record.layout))
+    cfg, layout = record.evolve, record.layout
+    genes = chromosome_at(record.initial, state.history_evaluation[1:accepted + 1], cfg,
+                          record.seed, cfg.widths(layout), cfg.grows(layout),
+                          state.history_score[:accepted + 1])
     return genes, state.history_evaluation[accepted], state.history_fitness[accepted]
