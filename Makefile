@@ -105,13 +105,17 @@ $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 # wave starts on the touch of the release (README, "Partners"). `make all` makes both (about
 # 5 min each for 400 mutants on two cores, their mutants raced); `make partners` makes just them
 PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0 --ball-weight 0
+# the touch gene's step widens while the climber stalls (a variable neighbourhood): it takes
+# the busy partners' robot across the valley to the robot that stands still (README, "Partners")
+PARTNER_SEARCH ?= --touch-patience 25
 PARTNER_BUDGET ?= --evaluations 400
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
 partners: $(PARTNER_RUNS) $(PARTNER_REPLAYS_low) $(PARTNER_REPLAYS_high)
 
 $(PARTNER_RUNS): $(ART)/evolved-%-partners.h5: $(NETS) $$(wildcard traces/$$*/train/*.h5)
 	$(ANC) evolve --trace traces/$*/train --weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) \
-		$(PARTNER_CONTROLLER) --seed $(SEED) --workers $(WORKERS) --resume --out $@.run
+		$(PARTNER_SEARCH) $(PARTNER_CONTROLLER) --seed $(SEED) --workers $(WORKERS) --resume \
+		--out $@.run
 	mv $@.run $@
 
 define partner_robot_rules
@@ -151,8 +155,9 @@ sweep: install $(NETS)
 # judged on the partners never met, and each robot by the 80 % bar)
 sweep-partners: install $(NETS)
 	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t)/train \
-		--weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) $(PARTNER_CONTROLLER) \
-		--held-out traces/$(t)/held-out $(SWEEP_ON) --out-dir $(SWEEP)/partners/$(t) &&) true
+		--weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) $(PARTNER_SEARCH) \
+		$(PARTNER_CONTROLLER) --held-out traces/$(t)/held-out $(SWEEP_ON) \
+		--out-dir $(SWEEP)/partners/$(t) &&) true
 	$(ANC) report $(SWEEP) --out $(SWEEP)/report
 
 # the optimisers compared on the low experiment over the sweep's seeds: the paper's (1+1)

@@ -8,10 +8,10 @@ of ticks in state 3, while the ball still rises: seed 0 (make all's); seeds 1 an
 fast lift instead (xfail, strict). With SPEC's 192 genes (seed 0) the busy-trace robot still
 bends less, but the share of ticks in state 3 is the 5-flop's, the same for both.
 
-Beside partners (issue 17), make all's partner robots: the passive partners' robot wins at
-least 80 % of its held-out partners for seeds 0, 1 and 2; the busy partners' robot does too
+Beside partners (issue 17), make all's partner robots, for seeds 0, 1 and 2: the passive
+partners' robot wins at least 80 % of its held-out partners; the busy partners' robot does too
 and waves markedly less on its held-out partners than the passive partners' robot (experiment
-1 on partners never met) for seeds 0 and 1, and seed 2 neither (xfail, strict).
+1 on partners never met).
 """
 
 from __future__ import annotations
@@ -144,8 +144,10 @@ def test_with_specs_192_genes_only_the_bending_differs(evolved):
     assert min(low_robot["wave_share"], high_robot["wave_share"]) > 0.9
 
 
-# make all's partner robots (PARTNER_CONTROLLER and PARTNER_BUDGET): 400 mutants against the
-# 8 training partners, with the touch gene, the latch and the initiator gene from 0
+# make all's partner robots (PARTNER_CONTROLLER, PARTNER_SEARCH and PARTNER_BUDGET): 400
+# mutants against the 8 training partners, with the touch gene (its step widening after 25
+# mutants without a better score), the latch and the initiator gene from 0
+PARTNER_CLIMBER = EvolveConfig(touch_patience=25, **CLIMBER)
 PARTNER_CONTROLLER = ControllerConfig(initiator_gene=True, touch_gene=True, latch_weight=1.0,
                                       ball_weight=0.0)
 PARTNER_BUDGET = StopRule(evaluations=400)
@@ -164,7 +166,7 @@ def partner_robot(tmp_path_factory):
             out = folder / f"{experiment}-{seed}.h5"
             request = EvolveRequest(traces=trace_set([ROOT / "traces" / experiment / "train"]),
                                     weights_dir=GOLDEN, out=out, seed=seed, workers=2,
-                                    stop=PARTNER_BUDGET, evolve=LOW_CLIMBER,
+                                    stop=PARTNER_BUDGET, evolve=PARTNER_CLIMBER,
                                     controller=PARTNER_CONTROLLER)
             evolve_experiment(request)
             held_out = play_set(trace_set([ROOT / "traces" / experiment / "held-out"]),
@@ -187,17 +189,7 @@ def test_the_low_partner_robot_wins_the_partners_it_never_met(seed, partner_robo
     assert held_out["fresh_win_rate"] >= HELD_OUT_BAR
 
 
-# seed 2 keeps its touch threshold at 3.65 and the wave that spoils some busy partners' lifts:
-# between the release's readings and the robot that stands still lies a valley in which the
-# wave starts mid-lift and drops the ball, and steps of 0.1 do not cross it (README, "Partners")
-SEED_2_WAVES = pytest.mark.xfail(
-    reason="seed 2's busy-partner robot still waves (0.172 on its held-out partners, against "
-           "the passive partners' robot's 0.226) and wins 13 of the 20 and 32 of 40 on fresh "
-           "draws: README, 'Partners'", strict=True)
-HIGH_SEEDS = [0, 1, pytest.param(2, marks=SEED_2_WAVES)]
-
-
-@pytest.mark.parametrize("seed", HIGH_SEEDS)
+@pytest.mark.parametrize("seed", SEEDS)
 def test_the_high_partner_robot_wins_the_partners_it_never_met(seed, partner_robot):
     """At least 80 % of the 20 held-out high partners won, on the run's noise and on fresh
     draws."""
@@ -213,7 +205,7 @@ def mean_wave(held_out: dict) -> float:
     return sum(g["wave_activity"] for g in held_out["games"]) / len(held_out["games"])
 
 
-@pytest.mark.parametrize("seed", HIGH_SEEDS)
+@pytest.mark.parametrize("seed", SEEDS)
 def test_experiment_1_holds_on_partners_the_robots_never_met(seed, partner_robot):
     """Experiment 1 on held-out partners: the robot evolved beside busy partners waves
     markedly less (at most 2/3) on its held-out partners than the low-partner robot of its

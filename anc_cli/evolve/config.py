@@ -104,7 +104,9 @@ class EvolveConfig:
         its start, and in between a wave started mid-lift drops the ball: steps of 0.1 do not
         cross that, steps of 0.5 (``touch_mutation_size``) do, but beside passive partners
         they jump as readily to a robot that holds the ball without waving, a plateau the
-        climber does not leave (README, "Partners")."""
+        climber does not leave. A step that widens only while the climber stalls
+        (``touch_patience``, :meth:`grows`) crosses the valley and not the plateau (README,
+        "Partners")."""
         sizes = {"w3": self.w3_mutation_size, "wave_w0": self.mutation_size,
                  INITIATOR: self.w3_mutation_size, TOUCH: self.touch_mutation_size}
         return np.concatenate([np.full(block.size, sizes[block.name])
