@@ -22,7 +22,7 @@ from anc_cli.cli.app import (
 )
 from anc_cli.cli.render import evolve_progress
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.climber import StopRule
+from anc_cli.evolve.climber import GROWTH_CAP, StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import trace_set
@@ -84,7 +84,7 @@ def evolve(
     touch_patience: Annotated[int, typer.Option(
         "--touch-patience", min=0, help="With --touch-gene: the touch threshold's step grows "
         "by --touch-mutation-size after every this many mutants without a better score (up "
-        "to 8 times), and is back to it once the score rises (0: a fixed step).")]
+        f"to {GROWTH_CAP} times), and is back to it once the score rises (0: a fixed step).")]
     = EvolveConfig.touch_patience,
     win_height: Annotated[str, typer.Option(
         "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "

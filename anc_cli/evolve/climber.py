@@ -75,6 +75,13 @@ def grown(widths: np.ndarray, grows: np.ndarray | None, cfg: EvolveConfig,
     return np.where(grows, widths * factor, widths)
 
 
+def step_of(widths: np.ndarray, grows: np.ndarray | None, cfg: EvolveConfig, index: int,
+            rise: int) -> np.ndarray:
+    """The half-widths mutant ``index`` is drawn with, its parent's score having last risen
+    at evaluation ``rise``: the mutants between them stalled (:func:`grown`)."""
+    return grown(widths, grows, cfg, index - rise - 1)
+
+
 def last_rises(evaluations: Sequence[int], scores: Sequence[float]) -> list[int]:
     """For each accepted chromosome (evaluation indices ``evaluations``, the initial one first,
     and their ``scores``), the evaluation at which the score last rose, up to it: an accepted
@@ -188,7 +195,7 @@ class HillClimber:
         cfg, parent, version = self.cfg, self.state.parent, self.state.accepted
         first = self.state.evaluations + 1 + ahead * cfg.children
         rise = last_rises(self.state.history_evaluation, self.state.history_score)[-1]
-        batch = [Candidate(i, parent + mutation(grown(self.widths, self.grows, cfg, i - rise - 1),
+        batch = [Candidate(i, parent + mutation(step_of(self.widths, self.grows, cfg, i, rise),
                                                 cfg, self.seed, i),
                            noise_index(i, cfg), version=version)
                  for i in range(first, first + cfg.children)]
@@ -228,9 +235,8 @@ def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveC
     rises = (last_rises([0, *accepted_indices], scores) if scores is not None
              else [0] * (len(accepted_indices) + 1))
     genes = initial.copy()
-    for k, index in enumerate(accepted_indices):
-        stalled = index - rises[k] - 1  # since its parent's last rise
-        genes = genes + mutation(grown(widths, grows, cfg, stalled), cfg, seed, index)
+    for k, index in enumerate(accepted_indices):  # rises[k]: its parent's last rise
+        genes = genes + mutation(step_of(widths, grows, cfg, index, rises[k]), cfg, seed, index)
     return genes
 
 
