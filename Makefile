@@ -207,7 +207,7 @@ install: $(STAMP)
 # every locked file, hash-checked (a file that is not the locked one is refused), then the
 # package itself on top of them with nothing more (its build compiles the n-flops' substeps,
 # setup.py); pip check: the set is complete
-$(STAMP): pyproject.toml setup.py anc_cli/brain/_nflop.c constraints.txt
+$(STAMP): pyproject.toml setup.py anc_cli/brain/_nflop.c anc_cli/_numerics.c constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --disable-pip-version-check --require-hashes --no-deps \
 		-r constraints.txt

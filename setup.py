@@ -1,13 +1,16 @@
-"""The package's one compiled part: the n-flop's Euler substeps (anc_cli/brain/_nflop.c).
-Everything else is in pyproject.toml. The extension is optional: where no C compiler is found
-the build goes on without it, and the n-flops run the Python loop, which gives the same bits
-(``anc --version`` says which one runs)."""
+"""The package's compiled parts: the n-flop's Euler substeps (anc_cli/brain/_nflop.c) and the
+ordered matrix product (anc_cli/_numerics.c). Everything else is in pyproject.toml. Both are
+optional: where no C compiler is found the build goes on without them, and the Python loops
+run, which give the same bits (``anc --version`` says which ones run)."""
 
 from setuptools import Extension, setup
 
-setup(ext_modules=[Extension(
-    "anc_cli.brain._nflop", ["anc_cli/brain/_nflop.c"],
-    # no fused multiply-add (one rounding where Python rounds twice), no fast math
-    extra_compile_args=["-ffp-contract=off", "-fno-fast-math"],
-    optional=True,
-)])
+# no fused multiply-add (one rounding where Python rounds twice), no fast math
+EXACT = ["-ffp-contract=off", "-fno-fast-math"]
+
+setup(ext_modules=[
+    Extension("anc_cli.brain._nflop", ["anc_cli/brain/_nflop.c"], extra_compile_args=EXACT,
+              optional=True),
+    Extension("anc_cli._numerics", ["anc_cli/_numerics.c"], extra_compile_args=EXACT,
+              optional=True),
+])

@@ -1,5 +1,10 @@
 """Artefacts written by earlier releases (anndata's habit): every kind reads, and the evolution
-runs replay each accepted chromosome to its stored fitness, bit for bit.
+runs replay each accepted chromosome to its stored fitness.
+
+Since 0.3 every product sums in a fixed order on any CPU (:mod:`anc_cli.numerics`); 0.1.0's
+runs were computed with OpenBLAS's CPU-chosen kernels, so they replay to their stored numbers
+within :data:`ROUNDING` (the same games, each step's last bits aside), not to the bit: the
+goldens (``tests/golden``, made with 0.3's numerics) are held to the bit.
 
 ``tests/data/archives/<release>/`` holds one artefact of every kind made by that release (see
 its README for the commands). Never rewrite them: add a folder for each release that changes a
@@ -22,6 +27,7 @@ from anc_cli.store.weights import read_weights
 
 ARCHIVES = Path(__file__).parent / "data" / "archives"
 RELEASES = sorted(p for p in ARCHIVES.iterdir() if p.is_dir())
+ROUNDING = 1e-12  # 0.1.0's BLAS sums against 0.3's ordered ones: measured 1.4e-14 at most
 SIZES = {"timing": [19, 24, 16], "wave": [16, 9, 16], "position": [48, 24, 16],
          "presence": [48, 8, 1]}
 
@@ -60,11 +66,12 @@ def test_archived_runs_replay_to_their_stored_fitness(runner, release, genes):
     assert record.state.parent.shape == (genes,) and record.layout.size == genes
     history = record.state.history_fitness
     for accepted, stored in enumerate(history):
-        assert _replayed_fitness(runner, release, run, accepted) == stored
+        replayed = _replayed_fitness(runner, release, run, accepted)
+        assert replayed == pytest.approx(stored, rel=0, abs=ROUNDING)
 
 
 @pytest.mark.parametrize("release", RELEASES, ids=lambda p: p.name)
-def test_the_archived_trajectory_is_replayed_bit_for_bit(runner, release, tmp_path):
+def test_the_archived_trajectory_is_replayed_to_its_rounding(runner, release, tmp_path):
     archived = read_artefact(release / "trajectory.h5", "trajectory")
     source = next(ref for ref in archived.inputs if ref.kind == "evolution")
     run = release / Path(source.path).name
@@ -74,6 +81,8 @@ def test_the_archived_trajectory_is_replayed_bit_for_bit(runner, release, tmp_pa
     assert result.exit_code == 0, result.output
     again = read_artefact(out, "trajectory")
     assert sorted(again.datasets) == sorted(archived.datasets)
-    differing = [k for k, v in archived.datasets.items() if not np.array_equal(v, again[k])]
+    differing = [k for k, v in archived.datasets.items()
+                 if not (np.array_equal(v, again[k]) if v.dtype.kind not in "fc"
+                         else np.allclose(v, again[k], rtol=0, atol=ROUNDING))]
     assert differing == []
-    assert again.summary["fitness"] == archived.summary["fitness"]
+    assert again.summary["fitness"] == pytest.approx(archived.summary["fitness"], abs=ROUNDING)

@@ -41,7 +41,8 @@ def test_root_help_lists_the_stages(runner):
 def test_version(runner):
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
-    assert result.output.strip() == f"anc {__version__} (n-flop substeps in C)"  # built
+    # (built by make install, with a compiler)
+    assert result.output.strip() == f"anc {__version__} (n-flop substeps in C, products in C)"
 
 
 @pytest.mark.parametrize("kind", ["weights", "trace", "evolution", "trajectory"])

@@ -42,9 +42,9 @@ def test_cma_runs_in_whole_generations_from_its_own_streams(serial_cma):
     record = read_evolution(out)
     assert summary["strategy"] == "cma" and record.evolve.strategy == "cma"
     assert record.state.evaluations == 24 and len(record.state.scores) == 24  # 4 generations
-    best = int(np.argmax(record.state.scores))
-    assert record.state.parent_score == max(record.state.scores)
-    assert record.state.parent_index == best + 1
+    every = [record.state.history_score[0], *record.state.scores]  # evaluation 0 on
+    assert record.state.parent_score == max(every)  # the best so far: a sample, or the initial
+    assert every[record.state.parent_index] == record.state.parent_score
     assert len(set(np.round(record.state.scores, 12))) > 1  # the samples differ
     assert default_population(193) == 19 and default_population(192) == 19
 

@@ -328,14 +328,14 @@ def test_a_run_resumed_on_two_workers_equals_one_serial_run(runner, short_trace,
     legs = tmp_path / "legs.h5"
     for budget, more in (("6", []), ("14", ["--resume"])):
         result = runner.invoke(app, evolve_args(short_trace, legs, "--evaluations", budget,
-                                                "--seed", "6", "--children", str(children),
+                                                "--seed", "0", "--children", str(children),
                                                 "--workers", "2", *more))
         assert result.exit_code == 0, result.output
         if not more:
             assert json.loads(result.stdout)["accepted"] >= 1
     serial = tmp_path / "serial.h5"
     assert runner.invoke(app, evolve_args(short_trace, serial, "--evaluations", "14", "--seed",
-                                          "6", "--children", str(children), "--workers",
+                                          "0", "--children", str(children), "--workers",
                                           "1")).exit_code == 0
     assert same_run(legs, serial)
     history = read_evolution(serial).state.history_evaluation
@@ -647,10 +647,10 @@ def test_the_effort_cost_is_an_option_scored_as_stored(runner, tmp_path):
     cost is one line."""
     out, trace = tmp_path / "e.h5", ROOT / "traces" / "high.h5"
     run = runner.invoke(app, evolve_args(trace, out, "--evaluations", "4", "--workers", "1",
-                                         "--effort-cost", "0.5"))
+                                         "--effort-cost", "0.5", "--seed", "3"))
     assert run.exit_code == 0, run.output
     summary, state = json.loads(run.stdout), read_evolution(out).state
-    assert summary["won"], "the test needs a won best (seed 0 wins at evaluation 2)"
+    assert summary["won"], "the test needs a won best (seed 3 wins at evaluation 2)"
     assert summary["best_wave_activity"] == state.history_wave_activity[-1] > 0.0
     replayed = replay_evolved(out).summary
     assert replayed["fitness"] == state.parent_fitness

@@ -22,7 +22,8 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "anc_cli"
-LEAVES = ("config", "atomic", "seeding", "builds")
+LEAVES = ("config", "atomic", "numerics", "_numerics", "seeding", "builds")  # (_numerics: the
+# compiled twin of numerics' products, built by setup.py)
 MAY_IMPORT = {
     "leaves": set(),
     "sim": {"leaves"},
@@ -98,7 +99,8 @@ def test_imports_only_go_down():
 def test_leaves_import_no_other_module_of_anc():
     for name, targets in anc_edges().items():
         if layer(name) == "leaves" and name != "anc_cli":
-            assert targets <= {"anc_cli"}, name  # the version, at most
+            twin = ".".join([*name.split(".")[:-1], "_" + name.split(".")[-1]])
+            assert targets <= {"anc_cli", twin}, name  # the version, its compiled twin at most
 
 
 def test_no_import_cycle():

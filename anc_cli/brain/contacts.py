@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from anc_cli.numerics import matmul
 from anc_cli.sim.sensors import FRACTIONS
 
 
@@ -68,7 +69,7 @@ def sensor_centre_of_mass(sensors: np.ndarray) -> np.ndarray:
     heights = sensor_heights(sensors.shape[-1])
     total = sensors.sum(axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return (sensors @ heights) / total
+        return matmul(sensors, heights) / total
 
 
 @dataclass

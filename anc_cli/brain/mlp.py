@@ -6,8 +6,9 @@ a single input of shape (inputs,) or a batch of shape (samples, inputs).
 
 The loss is the cross-entropy of the sigmoid outputs (or the mean squared error), averaged over
 samples. :func:`loss_and_gradient` gives it and its exact gradient by backpropagation;
-:func:`train` minimises it with scipy's L-BFGS-B, which is deterministic, so one seed gives one
-set of weights.
+:func:`train` minimises it with L-BFGS (:mod:`anc_cli.brain.lbfgs`), deterministic, so one seed
+gives one set of weights; every product is :func:`anc_cli.numerics.matmul`, so it gives them on
+any CPU.
 """
 
 from __future__ import annotations
@@ -16,8 +17,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
-from scipy.special import expit
+from scipy.special import expit, log_expit
+
+from anc_cli.brain import lbfgs
+from anc_cli.numerics import log, matmul
 
 
 @dataclass
@@ -79,7 +82,7 @@ def forward(net: MLP, x: np.ndarray) -> np.ndarray:
     :func:`activations`, by the same operations, keeping no layer."""
     out = np.asarray(x, dtype=float)
     for w, b in zip(net.weights, net.biases, strict=True):
-        out = expit(out @ w + b)
+        out = expit(matmul(out, w) + b)
     return out
 
 
@@ -87,7 +90,7 @@ def activations(net: MLP, x: np.ndarray) -> list[np.ndarray]:
     """Every layer's output, the input first."""
     layers = [np.asarray(x, dtype=float)]
     for w, b in zip(net.weights, net.biases, strict=True):
-        layers.append(expit(layers[-1] @ w + b))
+        layers.append(expit(matmul(layers[-1], w) + b))
     return layers
 
 
@@ -109,12 +112,12 @@ def loss_and_gradient(net: MLP, x: np.ndarray, target: np.ndarray,
     layers = [np.asarray(x, dtype=float)]
     pre = []
     for w, b in zip(net.weights, net.biases, strict=True):
-        pre.append(layers[-1] @ w + b)
+        pre.append(matmul(layers[-1], w) + b)
         layers.append(expit(pre[-1]))
     samples = layers[0].shape[0]
     error = layers[-1] - target
     if loss == "cross_entropy":
-        value = float(np.sum(np.logaddexp(0.0, pre[-1]) - target * pre[-1])) / samples
+        value = float(np.sum(-log_expit(-pre[-1]) - target * pre[-1])) / samples  # log(1+e^z)
         delta = error / samples
     elif loss == "mse":
         value = 0.5 * float(np.sum(error * error)) / samples
@@ -126,11 +129,11 @@ def loss_and_gradient(net: MLP, x: np.ndarray, target: np.ndarray,
     grad_w: list[np.ndarray] = []
     grad_b: list[np.ndarray] = []
     for layer in range(len(net.weights) - 1, -1, -1):
-        grad_w.insert(0, layers[layer].T @ delta + weight_decay * net.weights[layer])
+        grad_w.insert(0, matmul(layers[layer].T, delta) + weight_decay * net.weights[layer])
         grad_b.insert(0, delta.sum(axis=0))
         if layer:
             below = layers[layer]
-            delta = (delta @ net.weights[layer].T) * below * (1.0 - below)
+            delta = matmul(delta, net.weights[layer].T) * below * (1.0 - below)
     return value, MLP(grad_w, grad_b)
 
 
@@ -140,7 +143,7 @@ def loss_floor(target: np.ndarray, loss: str = "cross_entropy") -> float:
         return 0.0
     t = np.clip(np.asarray(target, dtype=float), 1e-300, 1.0)
     u = np.clip(1.0 - np.asarray(target, dtype=float), 1e-300, 1.0)
-    entropy = -(np.asarray(target) * np.log(t) + (1.0 - np.asarray(target)) * np.log(u))
+    entropy = -(np.asarray(target) * log(t) + (1.0 - np.asarray(target)) * log(u))
     return float(np.sum(entropy)) / len(target)
 
 
@@ -165,15 +168,17 @@ def unravel(vector: np.ndarray, sizes: Sequence[int]) -> MLP:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """How a net is trained: L-BFGS-B iterations and the tolerance that ends it early."""
+    """How a net is trained: L-BFGS iterations (:mod:`anc_cli.brain.lbfgs`) and the tolerance
+    that ends it early."""
 
     max_iterations: int = 2000
-    tolerance: float = 1e-12  # on the loss's relative decrease (scipy's ftol)
+    tolerance: float = 1e-12  # on the loss's relative decrease (scipy's ftol, the same rule)
     loss: str = "cross_entropy"
     weight_decay: float = 1e-5
 
     def to_dict(self) -> dict:
-        return {"optimizer": "scipy L-BFGS-B", "max_iterations": self.max_iterations,
+        return {"optimizer": "L-BFGS (anc_cli.brain.lbfgs: the same bits on any CPU)",
+                "max_iterations": self.max_iterations,
                 "tolerance": self.tolerance, "loss": self.loss,
                 "weight_decay": self.weight_decay,
                 "curve": "mean loss above its floor (the targets' entropy), per iteration"}
@@ -212,14 +217,12 @@ def train(net: MLP, x: np.ndarray, target: np.ndarray, cfg: TrainConfig | None =
 
     curve = [objective(ravel(net))[0] - floor]
 
-    def after_iteration(intermediate_result) -> None:
-        curve.append(float(intermediate_result.fun) - floor)
+    def after_iteration(reached: lbfgs.Minimum) -> None:
+        curve.append(float(reached.fun) - floor)
         if progress is not None:
             progress(len(curve) - 1, cfg.max_iterations, curve[-1])
 
-    result = minimize(objective, ravel(net), jac=True, method="L-BFGS-B",
-                      callback=after_iteration,
-                      options={"maxiter": cfg.max_iterations, "ftol": cfg.tolerance,
-                               "gtol": 1e-12})
+    result = lbfgs.minimize(objective, ravel(net), max_iterations=cfg.max_iterations,
+                            ftol=cfg.tolerance, gtol=1e-12, callback=after_iteration)
     return TrainResult(net=unravel(result.x, sizes), loss=np.array(curve),
-                       iterations=int(result.nit), message=str(result.message))
+                       iterations=int(result.nit), message=result.message)

@@ -40,6 +40,7 @@ import numpy as np
 from scipy.special import expit
 
 from anc_cli.brain.training import winner_take_all
+from anc_cli.numerics import matmul
 
 try:  # built by setup.py where a C compiler was found
     from anc_cli.brain._nflop import substeps as _compiled_substeps
@@ -262,7 +263,7 @@ class NFlop:
     def drive(self, inputs: np.ndarray | float) -> np.ndarray:
         """The drive (n,) of each neuron from the outside inputs."""
         if self.input_weights is not None:
-            return np.asarray(inputs, dtype=float) @ self.input_weights
+            return matmul(inputs, self.input_weights)
         return np.broadcast_to(np.asarray(inputs, dtype=float), (self.cfg.n,))
 
     def advance(self, inputs: np.ndarray | float,

@@ -16,6 +16,7 @@ import numpy as np
 from anc_cli.brain.contacts import ContactRecipe, Contacts, ContactSets
 from anc_cli.brain.mlp import MLP, ProgressFn, TrainConfig, forward, init_mlp, train
 from anc_cli.brain.training import Bar, Pretrained
+from anc_cli.numerics import exp
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,7 @@ def true_joint(contacts: Contacts, n: int) -> np.ndarray:
 def soft_targets(contacts: Contacts, n: int, sigma: float) -> np.ndarray:
     """Soft one-hot targets (N, n) around the centre of mass."""
     centre = contacts.centre_of_mass()[:, None]
-    return np.exp(-((np.arange(n)[None, :] - centre) ** 2) / (2.0 * sigma**2))
+    return exp(-((np.arange(n)[None, :] - centre) ** 2) / (2.0 * sigma**2))
 
 
 def predict(net: MLP, sensors: np.ndarray) -> np.ndarray:

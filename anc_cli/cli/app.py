@@ -22,6 +22,7 @@ from typer.core import TyperGroup
 
 from anc_cli import __version__
 from anc_cli.atomic import unwritable
+from anc_cli import numerics
 from anc_cli.brain import nflop
 from anc_cli.cli.render import render_summary
 from anc_cli.config import WorldConfig
@@ -129,7 +130,8 @@ def world_of(world: Path | None, settings: list[str] | None) -> WorldConfig:
 
 def _version(value: bool) -> None:
     if value:
-        typer.echo(f"anc {__version__} (n-flop substeps in {nflop.KERNEL})")
+        typer.echo(f"anc {__version__} (n-flop substeps in {nflop.KERNEL}, products in "
+                   f"{numerics.KERNEL})")
         raise typer.Exit(0)
 
 

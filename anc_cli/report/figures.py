@@ -181,7 +181,7 @@ def pretraining(found: Collection, out: Path) -> str | None:
     for name, artefact in sorted(nets.items()):
         loss = np.maximum(artefact["train/loss"], 1e-12)
         curves.semilogy(np.arange(len(loss)), loss, label=name)
-    curves.set(xlabel="L-BFGS-B iteration", ylabel="training loss above its floor (log)",
+    curves.set(xlabel="L-BFGS iteration", ylabel="training loss above its floor (log)",
                title="Pretraining curves")
     curves.grid(alpha=0.3)
     curves.legend(fontsize=8)

@@ -5,6 +5,7 @@ rules (``game``), the shared bump (``waveform``), the world (``world``), a human
 (``trace``), the tick loop that every game steps through (``episode``), and the robots and
 humans with no nets (``baselines``, ``bots``).
 
-May import: the leaves (``anc_cli.config``, ``anc_cli.atomic``, ``anc_cli.seeding``). pymunk is
-imported here and nowhere else.
+May import: the leaves (``anc_cli.config``, ``anc_cli.atomic``,
+``anc_cli.numerics``, ``anc_cli.seeding``, ``anc_cli.builds``). pymunk is imported here and
+nowhere else.
 """

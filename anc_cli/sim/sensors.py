@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from anc_cli.config import WorldConfig
+from anc_cli.numerics import cos, sin
 
 FRACTIONS = np.array([1.0 / 6.0, 0.5, 5.0 / 6.0])
 
@@ -35,8 +36,8 @@ def _points(poses: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     the same for a segment's three sensors. Fewer numpy calls than x and y apart."""
     across, along, angle = float(offsets[0, 0]), offsets[:, 1], poses[:, 2]
     trig = np.empty((3, len(angle)))  # rows: -sin, cos, sin
-    np.sin(angle, out=trig[2])
-    np.cos(angle, out=trig[1])
+    sin(angle, out=trig[2])
+    cos(angle, out=trig[1])
     np.negative(trig[2], out=trig[0])
     centre = trig[1:3] * across  # (2, n): cos * across, sin * across
     centre += poses[:, :2].T  # + (px, py)

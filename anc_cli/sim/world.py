@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from anc_cli.config import WorldConfig
+from anc_cli.numerics import cos
 from anc_cli.sim import game
 from anc_cli.sim.bodies import (
     PoseReader,
@@ -209,7 +210,7 @@ class World:
     def robot_top(self) -> float:
         """Height of the robot's top: the highest end of its segment axes, m."""
         poses = self._robot_poses()
-        half = 0.5 * self.cfg.segment_length * np.abs(np.cos(poses[:, 2]))
+        half = 0.5 * self.cfg.segment_length * np.abs(cos(poses[:, 2]))
         return float(np.max(poses[:, 1] + half))
 
     def joint_angles(self) -> np.ndarray:

@@ -17,12 +17,14 @@ holds is :class:`anc_cli.brain.contacts.Contacts`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from anc_cli.brain.contacts import ContactRecipe, Contacts, ContactSets
 from anc_cli.config import WorldConfig
+from anc_cli.numerics import cos, sin
 from anc_cli.seeding import bot_stream
 from anc_cli.sim.baselines import Straight, Wave
 from anc_cli.sim.bots import BOTS
@@ -38,7 +40,7 @@ CONTROLLERS = {"wave": Wave, "straight": Straight}
 def surface_gap(poses: np.ndarray, ball_xy: np.ndarray, cfg: WorldConfig) -> np.ndarray:
     """Distance from the ball's surface to each segment capsule's surface, m, shape (n,)."""
     half = 0.5 * cfg.segment_length
-    axis = np.stack([-np.sin(poses[:, 2]), np.cos(poses[:, 2])], axis=1)
+    axis = np.stack([-sin(poses[:, 2]), cos(poses[:, 2])], axis=1)
     rel = ball_xy[None, :] - poses[:, :2]
     along = np.clip(np.sum(rel * axis, axis=1), -half, half)
     nearest = poses[:, :2] + along[:, None] * axis
@@ -97,8 +99,8 @@ def place_ball(world: World, height: float, gap: float) -> np.ndarray | None:
     x, y, angle = poses[int(np.argmin(np.abs(poses[:, 1] - height)))]
     half = 0.5 * cfg.segment_length
     along = np.clip(height - y, -half, half)
-    normal = world.robot.facing * np.array([np.cos(angle), np.sin(angle)])
-    axis = np.array([-np.sin(angle), np.cos(angle)])
+    normal = world.robot.facing * np.array([math.cos(angle), math.sin(angle)])
+    axis = np.array([-math.sin(angle), math.cos(angle)])
     contact = np.array([x, y]) + along * axis + normal * 0.5 * cfg.segment_width
     centre = contact + normal * (cfg.ball_radius + gap)
     for _ in range(50):
