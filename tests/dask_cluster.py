@@ -18,17 +18,22 @@ class Cluster:
     """A scheduler and ``workers`` single-threaded workers (each under a nanny, which starts
     a killed worker again), started in ``folder``; :meth:`stop` ends them all."""
 
-    def __init__(self, folder: Path, workers: int = 2) -> None:
+    def __init__(self, folder: Path, workers: int = 2, tls: list[str] | None = None) -> None:
+        """``tls``: ``dask``'s TLS options (``--tls-ca-file CA --tls-cert C --tls-key K``),
+        for a cluster that speaks only TLS."""
         self.folder = folder
         folder.mkdir(parents=True, exist_ok=True)
         self.scheduler_file = folder / "scheduler.json"
         self.processes: list[subprocess.Popen] = []
+        self.tls = tls or []
+        protocol = ["--protocol", "tls"] if tls else []
         self.scheduler = self._start("scheduler", "--host", "127.0.0.1", "--port", "0",
-                                     "--dashboard-address", "127.0.0.1:0")
+                                     "--dashboard-address", "127.0.0.1:0", *protocol, *self.tls)
         self._wait(lambda: self.scheduler_file.exists(), "the scheduler file")
         for k in range(workers):
             self._start(f"worker-{k}", "--nthreads", "1", "--host", "127.0.0.1",
-                        "--dashboard-address", "127.0.0.1:0", "--death-timeout", "30")
+                        "--dashboard-address", "127.0.0.1:0", "--death-timeout", "30",
+                        *self.tls)
         self._wait(lambda: self.worker_count() >= workers, f"{workers} workers")
 
     @property
@@ -55,8 +60,19 @@ class Cluster:
     def worker_count(self) -> int:
         from distributed import Client
 
-        with Client(scheduler_file=str(self.scheduler_file), timeout=10) as client:
+        with Client(scheduler_file=str(self.scheduler_file), timeout=10,
+                    security=self.security()) as client:
             return len(client.scheduler_info(n_workers=-1)["workers"])
+
+    def security(self):
+        """The client's side of the cluster's TLS (None for a plain cluster)."""
+        if not self.tls:
+            return None
+        from distributed.security import Security
+
+        files = dict(zip(self.tls[::2], self.tls[1::2], strict=True))
+        return Security(tls_ca_file=files["--tls-ca-file"], tls_client_cert=files["--tls-cert"],
+                        tls_client_key=files["--tls-key"], require_encryption=True)
 
     def worker_pids(self) -> list[int]:
         """The worker processes' (not their nannies') ids."""

@@ -5,6 +5,7 @@ mid-run; a scheduler killed mid-run stops the run with one line, its checkpoint 
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -13,9 +14,11 @@ from pathlib import Path
 import pytest
 
 from anc_cli.cli import app
+from anc_cli.evolve.cluster import CONNECT_TIMEOUT_S
 from anc_cli.store.format import read_artefact
 from tests.dask_cluster import Cluster
 from tests.test_evolve import evolve_args, one_error_line, same_run
+from tests.tls_certs import OPENSSL, Certificates, make_certificates
 
 BUDGET = ["--evaluations", "16", "--seed", "2", "--children", "2"]
 
@@ -130,3 +133,72 @@ def test_no_scheduler_there_is_one_line_and_exit_1(runner, short_trace, tmp_path
     missing = runner.invoke(app, evolve_args(short_trace, out, *BUDGET,
                                              "--scheduler", str(tmp_path / "none.json")))
     assert "none.json" in one_error_line(missing, 1)
+
+
+# ---------------------------------------------------------------------------- TLS
+needs_openssl = pytest.mark.skipif(OPENSSL is None, reason="no openssl command to make "
+                                   "the test certificates")
+
+
+@pytest.fixture(scope="module")
+def tls_cluster(tmp_path_factory):
+    certificates = make_certificates(tmp_path_factory.mktemp("certs"))
+    running = Cluster(tmp_path_factory.mktemp("dask-tls"), workers=1,
+                      tls=certificates.options())
+    yield running, certificates
+    running.stop()
+
+
+@needs_openssl
+def test_a_run_on_a_tls_cluster_is_the_serial_run(runner, short_trace, serial, tls_cluster,
+                                                  tmp_path):
+    cluster, certificates = tls_cluster
+    assert cluster.address.startswith("tls://127.0.0.1:")
+    for scheduler in (cluster.address, str(cluster.scheduler_file)):
+        out = tmp_path / "tls.h5"
+        result = runner.invoke(app, evolve_args(short_trace, out, *BUDGET, "--scheduler",
+                                                scheduler, *certificates.options()))
+        assert result.exit_code == 0, result.output
+        assert same_run(serial, out)
+
+
+@needs_openssl
+def test_a_tls_cluster_without_good_certificates_is_one_line_at_once(
+        runner, short_trace, tls_cluster, tmp_path):
+    cluster, certificates = tls_cluster
+    out = tmp_path / "refused.h5"
+    began = time.monotonic()
+    bare = one_error_line(runner.invoke(app, evolve_args(
+        short_trace, out, *BUDGET, "--scheduler", cluster.address)))
+    assert "is a TLS scheduler: give --tls-ca-file, --tls-cert and --tls-key" in bare
+    stranger = make_certificates(tmp_path / "other", "stranger")
+    refused = one_error_line(runner.invoke(app, evolve_args(
+        short_trace, out, *BUDGET, "--scheduler", cluster.address, *stranger.options())))
+    assert "TLS handshake" in refused and "fail" in refused
+    mismatched = Certificates(certificates.ca, certificates.cert, stranger.key)
+    unloaded = one_error_line(runner.invoke(app, evolve_args(
+        short_trace, out, *BUDGET, "--scheduler", cluster.address, *mismatched.options())))
+    assert "do not load" in unloaded
+    partial = one_error_line(runner.invoke(app, evolve_args(
+        short_trace, out, *BUDGET, "--scheduler", cluster.address,
+        "--tls-cert", str(certificates.cert))))
+    assert "--tls-ca-file is missing" in partial
+    plain = one_error_line(runner.invoke(app, evolve_args(
+        short_trace, out, *BUDGET, "--scheduler", "tcp://127.0.0.1:9", *certificates.options())))
+    assert "for a tls:// scheduler" in plain
+    assert time.monotonic() - began < CONNECT_TIMEOUT_S  # (each one at once, no timeout)
+    assert not out.exists()
+
+
+@needs_openssl
+def test_dasks_own_tls_config_still_works(short_trace, serial, tls_cluster, tmp_path):
+    cluster, certificates = tls_cluster
+    out = tmp_path / "config.h5"
+    env = dict(os.environ, DASK_DISTRIBUTED__COMM__TLS__CA_FILE=str(certificates.ca),
+               DASK_DISTRIBUTED__COMM__TLS__CLIENT__CERT=str(certificates.cert),
+               DASK_DISTRIBUTED__COMM__TLS__CLIENT__KEY=str(certificates.key))
+    done = subprocess.run([sys.executable, "-m", "anc_cli", *evolve_args(
+        short_trace, out, *BUDGET, "--scheduler", cluster.address)], env=env,
+        capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert same_run(serial, out)

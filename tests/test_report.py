@@ -31,8 +31,9 @@ def pipeline(short_trace, tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("pipeline")
     for net in NETS:
         shutil.copy(GOLDEN / f"{net}.h5", folder / f"{net}.h5")
-    trace = shutil.copy(short_trace, folder.parent / "low.h5")
-    held_out = folder.parent / "sets" / "low" / "held-out"
+    inputs = tmp_path_factory.mktemp("pipeline-inputs")  # (a module may make its own pipeline)
+    trace = shutil.copy(short_trace, inputs / "low.h5")
+    held_out = inputs / "sets" / "low" / "held-out"
     held_out.mkdir(parents=True)
     shutil.copy(short_trace, held_out / "a.h5")
     shutil.copy(ROOT / "traces" / "low" / "held-out" / "bot-152.h5", held_out / "b.h5")

@@ -2,9 +2,11 @@
 
 The commands are in :mod:`anc_cli.cli.commands`; :mod:`anc_cli.cli` registers them.
 
-Exit status: 0 success, 1 a failed run (for example a bar not met, or a Dask cluster that
-cannot be reached or goes away), 2 bad input (an artefact problem or an impossible option),
-130 interrupted. Errors are one line on stderr, no traceback; warnings too, and go on.
+Exit status: 0 success, 1 a failed run (for example a bar not met, a Dask cluster that cannot
+be reached or goes away, or a file that cannot be written: a full disk), 2 bad input (an
+artefact problem, an impossible option, an output another process is writing), 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM). Errors are one line on stderr, no traceback; warnings too,
+and go on.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import inspect
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,17 +23,30 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
-from anc_cli import __version__
-from anc_cli.atomic import unwritable
-from anc_cli import numerics
+from anc_cli import __version__, numerics
+from anc_cli.atomic import InUse, WriteError, unwritable
 from anc_cli.brain import nflop
 from anc_cli.cli.render import render_summary
 from anc_cli.config import WorldConfig
-from anc_cli.evolve.driver import ClusterError
+from anc_cli.evolve.driver import ClusterError, TlsError
 from anc_cli.store.format import ArtefactError
 from anc_cli.store.world import WorldError, world_from
 
 INTERRUPTED = 130
+TERMINATED = 128 + signal.SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the main thread is, so that it stops as Ctrl-C does: a long run
+    keeps its last checkpoint, temporary files are removed, nothing is replaced."""
+
+
+_SIGNALLED: list[int] = []  # SIGTERM, once received (typer turns the exception into an Abort)
+
+
+def _terminated(signum, frame) -> None:
+    _SIGNALLED.append(signum)
+    raise Terminated
 
 
 class CliError(Exception):
@@ -57,15 +73,22 @@ class AncGroup(TyperGroup):
             if type(err).__name__ == "NoArgsIsHelpError":  # help was printed when it was made
                 return 0  # (typer's own test, by name: the class is not public)
             return _fail(f"{_command_name(err)}{err.format_message()}")
-        except (ArtefactError, CliError, WorldError) as err:
+        except (ArtefactError, CliError, WorldError, InUse, TlsError) as err:
             return _fail(str(err))
-        except ClusterError as err:  # a cluster unreachable or lost: a failed run
+        except (ClusterError, WriteError) as err:  # a cluster lost, a full disk: a failed run
             return _fail(str(err), 1)
         except (KeyboardInterrupt, typer.Abort):
-            return _fail("interrupted", 130)
+            return _stopped()
         if result == INTERRUPTED:  # typer turns Ctrl-C into a silent exit status 130
-            return _fail("interrupted", INTERRUPTED)
+            return _stopped()
         return result if isinstance(result, int) else 0
+
+
+def _stopped() -> int:
+    """Ctrl-C's line and status, or SIGTERM's."""
+    if _SIGNALLED:
+        return _fail("terminated (SIGTERM)", TERMINATED)
+    return _fail("interrupted", INTERRUPTED)
 
 
 def _command_name(err: Any) -> str:
@@ -97,6 +120,14 @@ SeedOption = Annotated[int, typer.Option("--seed", min=0, help="Seed of every ra
 WorldOption = Annotated[Path | None, typer.Option(
     "--world", help="A TOML file of world settings (any WorldConfig field: n_joints, masses, "
     "friction, sensor_range, ...); default: the shipped world.")]
+TlsCaOption = Annotated[Path | None, typer.Option(
+    "--tls-ca-file", help="With a tls:// --scheduler: the cluster's CA certificate (PEM), as "
+    "dask worker takes it.")]
+TlsCertOption = Annotated[Path | None, typer.Option(
+    "--tls-cert", help="With a tls:// --scheduler: this client's certificate (PEM), signed "
+    "by that CA.")]
+TlsKeyOption = Annotated[Path | None, typer.Option(
+    "--tls-key", help="With a tls:// --scheduler: that certificate's private key (PEM).")]
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", help="A world setting over --world, KEY=VALUE (n_joints=12); give it again for "
     "more.")]
@@ -162,5 +193,6 @@ def reflow_help() -> None:
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (SIGTERM stops a command as Ctrl-C does)."""
+    signal.signal(signal.SIGTERM, _terminated)
     app()

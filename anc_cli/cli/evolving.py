@@ -14,6 +14,9 @@ from anc_cli.cli.app import (
     JsonOption,
     QuietOption,
     SeedOption,
+    TlsCaOption,
+    TlsCertOption,
+    TlsKeyOption,
     app,
     cores_warning,
     report_result,
@@ -24,6 +27,7 @@ from anc_cli.cli.render import evolve_progress
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import GROWTH_CAP, StopRule
 from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.driver import TlsFiles
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import trace_set
 
@@ -132,6 +136,9 @@ def evolve(
         "--scheduler", help="Play the games on this Dask cluster: a scheduler's address "
         "(tcp://host:8786) or its scheduler file. Default: --workers local processes.")]
     = None,
+    tls_ca_file: TlsCaOption = None,
+    tls_cert: TlsCertOption = None,
+    tls_key: TlsKeyOption = None,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
@@ -171,6 +178,7 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
     return EvolveRequest(
         traces=trace_set(p["trace"]), weights_dir=p["weights_dir"], out=p["out"],
         seed=p["seed"], workers=p["workers"], scheduler=p["scheduler"],
+        tls=TlsFiles(p["tls_ca_file"], p["tls_cert"], p["tls_key"]),
         evolve=_evolve_config(command, **{name: p[name] for name in EVOLVE_OPTIONS}),
         controller=ControllerConfig(ball_weight=p["ball_weight"],
                                     initiator_gene=p["initiator_gene"],

@@ -13,10 +13,14 @@ from typing import Annotated, Any
 import click
 import typer
 
+from anc_cli.atomic import one_writer
 from anc_cli.cli.app import (
     CliError,
     JsonOption,
     QuietOption,
+    TlsCaOption,
+    TlsCertOption,
+    TlsKeyOption,
     app,
     cores_warning,
     report_result,
@@ -25,10 +29,12 @@ from anc_cli.cli.app import (
 )
 from anc_cli.cli.evolving import request_of
 from anc_cli.cli.render import render_sweep, sweep_progress
+from anc_cli.evolve.driver import TlsFiles
 from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
 
-SWEEPS_OWN = ("--seed", "--out", "--resume", "--workers", "--scheduler", "--json", "--quiet",
-              "-q")  # evolve options a sweep sets itself, per run or for all
+# evolve options a sweep sets itself, per run or for all
+SWEEPS_OWN = ("--seed", "--out", "--resume", "--workers", "--scheduler", "--tls-ca-file",
+              "--tls-cert", "--tls-key", "--json", "--quiet", "-q")
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
@@ -57,6 +63,9 @@ def sweep(
     scheduler: Annotated[str | None, typer.Option(
         "--scheduler", help="Run on this Dask cluster instead: a scheduler's address "
         "(tcp://host:8786) or its scheduler file.")] = None,
+    tls_ca_file: TlsCaOption = None,
+    tls_cert: TlsCertOption = None,
+    tls_key: TlsKeyOption = None,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
@@ -77,8 +86,9 @@ def sweep(
         runs = plan(base, parse_seeds(seeds), parse_grid(grid or []), out_dir)
     except ValueError as err:
         raise CliError(f"anc sweep: {err}") from None
-    with sweep_progress(quiet, len(runs)) as progress:
-        summary = run_sweep(runs, held_out or [], draws, workers, scheduler, progress)
+    tls = TlsFiles(tls_ca_file, tls_cert, tls_key)
+    with one_writer(out_dir, folder=True), sweep_progress(quiet, len(runs)) as progress:
+        summary = run_sweep(runs, held_out or [], draws, workers, scheduler, progress, tls)
     warn([w for result in summary["results"] for w in result.get("warnings", [])])
     summary["out_dir"] = str(out_dir)
     if as_json or quiet:

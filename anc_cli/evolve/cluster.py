@@ -18,21 +18,35 @@ is dropped, one already playing runs to its end on its worker and is thrown away
 
 from __future__ import annotations
 
+import json
 import logging
+import socket
+import ssl
 import uuid
 from concurrent.futures import CancelledError
 from pathlib import Path
+from urllib.parse import urlsplit
 
 from distributed import Client, KilledWorker, get_worker
 from distributed.diagnostics.plugin import WorkerPlugin
+from distributed.security import Security
 
 from anc_cli.builds import builds, mismatches
 from anc_cli.evolve.climber import Candidate
-from anc_cli.evolve.driver import ClusterError, ClusterLost, Running, play_candidate
+from anc_cli.evolve.driver import (
+    NO_TLS,
+    ClusterError,
+    ClusterLost,
+    Running,
+    TlsError,
+    TlsFiles,
+    play_candidate,
+)
 from anc_cli.evolve.fitness import Evaluation, Problem
 from anc_cli.evolve.race import Race
 
 CONNECT_TIMEOUT_S = 10.0  # for the scheduler to answer
+HANDSHAKE_TIMEOUT_S = 5.0  # for a TLS scheduler to take or refuse this client's certificate
 WORKERS_TIMEOUT_S = 60.0  # for a first worker to join it
 SCHEMES = ("tcp://", "tls://", "ucx://", "inproc://", "ws://", "wss://")
 
@@ -42,10 +56,12 @@ def is_address(scheduler: str) -> bool:
     return scheduler.startswith(SCHEMES)
 
 
-def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
+def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S,
+            tls: TlsFiles = NO_TLS) -> Client:
     """A client of the scheduler at ``scheduler`` (an address such as ``tcp://host:8786``, or
     the path of a scheduler file written by ``dask scheduler --scheduler-file``), with at
-    least one worker. ClusterError, one line, when there is none to be had.
+    least one worker. ClusterError, one line, when there is none to be had; TlsError when a
+    ``tls://`` scheduler cannot be spoken to with ``tls`` (or Dask's own TLS config).
 
     The client's own logs (a lost connection's tracebacks, on stderr) are silenced: what
     fails reaches the caller as ClusterError or :class:`ClusterLost`, said once."""
@@ -54,12 +70,14 @@ def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
     if not is_address(scheduler) and not Path(scheduler).is_file():
         raise ClusterError(f"{scheduler}: neither a scheduler's address (tcp://host:8786) "
                            f"nor a scheduler file")
+    security = check_tls(scheduler, tls)
     try:
         if is_address(scheduler):
-            client = Client(scheduler, timeout=timeout_s, set_as_default=False)
+            client = Client(scheduler, timeout=timeout_s, set_as_default=False,
+                            security=security)
         else:
             client = Client(scheduler_file=str(Path(scheduler)), timeout=timeout_s,
-                            set_as_default=False)
+                            set_as_default=False, security=security)
     except (OSError, TimeoutError, ValueError) as err:
         raise ClusterError(f"no Dask scheduler answers at {scheduler} "
                            f"({_first_line(err)})") from None
@@ -70,6 +88,85 @@ def connect(scheduler: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Client:
         raise ClusterError(f"no Dask worker joined the scheduler at {scheduler} within "
                            f"{WORKERS_TIMEOUT_S:.0f} s ({_first_line(err)})") from None
     return client
+
+
+def check_tls(scheduler: str, tls: TlsFiles) -> Security | None:
+    """:func:`security_for` the scheduler at ``scheduler`` (an address or a scheduler file):
+    TlsError, one line, before any work, when it cannot be spoken to."""
+    address = scheduler if is_address(scheduler) else _file_address(Path(scheduler))
+    return security_for(address, tls)
+
+
+def security_for(address: str | None, tls: TlsFiles) -> Security | None:
+    """The client's :class:`Security` for the scheduler at ``address`` (None: a plain one):
+    ``tls``'s files, else Dask's config (``distributed.comm.tls.*``). For a ``tls://``
+    scheduler, the certificates are loaded and shown to it in a handshake first, so that a
+    missing, unreadable or refused one is one line at once (TlsError), not a timeout."""
+    secure = address is not None and address.startswith("tls://")
+    if tls.given() and not secure:
+        raise TlsError(f"--tls-ca-file, --tls-cert and --tls-key are for a tls:// scheduler, "
+                       f"not {address or 'this scheduler file'}")
+    if not secure:
+        return None
+    security = _tls_security(tls) if tls.given() else Security()
+    if not (security.tls_ca_file and security.tls_client_cert):
+        raise TlsError(f"{address} is a TLS scheduler: give --tls-ca-file, --tls-cert and "
+                       f"--tls-key (or Dask's config distributed.comm.tls.ca-file, "
+                       f".client.cert and .client.key)")
+    try:
+        context = security.get_connection_args("client")["ssl_context"]
+    except (OSError, ssl.SSLError) as err:
+        raise TlsError(f"the TLS certificates do not load: {_ssl_reason(err)}") from None
+    _handshake(address, context)
+    return security
+
+
+def _tls_security(tls: TlsFiles) -> Security:
+    named = {"--tls-ca-file": tls.ca_file, "--tls-cert": tls.cert, "--tls-key": tls.key}
+    for option, path in named.items():
+        if path is None:
+            raise TlsError(f"{option} is missing: a TLS client needs --tls-ca-file, "
+                           f"--tls-cert and --tls-key")
+        if not Path(path).is_file():
+            raise TlsError(f"{option} {path}: no such file")
+    return Security(tls_ca_file=str(tls.ca_file), tls_client_cert=str(tls.cert),
+                    tls_client_key=str(tls.key), require_encryption=True)
+
+
+def _handshake(address: str, context: ssl.SSLContext) -> None:
+    """Show the scheduler this client's certificate; TlsError if either side refuses the
+    other's. A scheduler that does not answer is left to the client's own timeout."""
+    where = urlsplit(address)
+    try:
+        raw = socket.create_connection((where.hostname, where.port), HANDSHAKE_TIMEOUT_S)
+    except OSError:
+        return
+    try:
+        with context.wrap_socket(raw, server_hostname=where.hostname) as tls_socket:
+            tls_socket.settimeout(HANDSHAKE_TIMEOUT_S)
+            tls_socket.recv(0)  # TLS 1.3 says a refused client certificate after the hello
+    except ssl.SSLError as err:
+        raise TlsError(f"the TLS handshake with {address} failed: {_ssl_reason(err)} "
+                       f"(a certificate not signed by the cluster's CA?)") from None
+    except OSError:
+        return
+    finally:
+        raw.close()
+
+
+def _ssl_reason(err: BaseException) -> str:
+    reason = getattr(err, "reason", None) or getattr(err, "strerror", None)
+    detail = getattr(err, "verify_message", None)
+    text = " ".join(str(part) for part in (reason, detail) if part)
+    return text or _first_line(err)
+
+
+def _file_address(path: Path) -> str | None:
+    """The address a scheduler file names (None if it cannot be read: the client says why)."""
+    try:
+        return json.loads(path.read_text())["address"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def build_mismatches(client: Client) -> list[str]:

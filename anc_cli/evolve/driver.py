@@ -21,6 +21,8 @@ import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
 
 from anc_cli.evolve.climber import Candidate, ClimbState, StopRule, Strategy
 from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled, raced_out
@@ -30,6 +32,28 @@ from anc_cli.evolve.race import Race, race_ceilings
 class ClusterError(RuntimeError):
     """A Dask cluster (:mod:`anc_cli.evolve.cluster`) cannot be used: unreachable, no worker
     joined it, or a game killed every worker it was given to (one line)."""
+
+
+class TlsError(ValueError):
+    """TLS options for a cluster that cannot work: missing for a ``tls://`` scheduler, given
+    for another, certificates that do not load, or that the scheduler refuses (one line; bad
+    input, found before any game)."""
+
+
+@dataclass(frozen=True)
+class TlsFiles:
+    """The client's side of a TLS cluster, as ``dask worker`` takes it: the cluster's CA
+    (``--tls-ca-file``), this client's certificate and its private key (PEM files)."""
+
+    ca_file: Path | None = None
+    cert: Path | None = None
+    key: Path | None = None
+
+    def given(self) -> bool:
+        return any(path is not None for path in (self.ca_file, self.cert, self.key))
+
+
+NO_TLS = TlsFiles()  # a plain (tcp://) cluster, or TLS from Dask's own config
 
 
 class ClusterLost(ClusterError):
@@ -212,7 +236,10 @@ def die_with(parent: int) -> None:
     """On Linux, have the kernel SIGKILL this worker when the process that started it dies:
     a parent killed with SIGKILL (the OOM killer, a batch system's walltime) runs no clean-up,
     and its workers would otherwise play on, orphaned, for ever. A parent that died before the
-    request leaves this worker re-parented already: it exits at once. Elsewhere nothing."""
+    request leaves this worker re-parented already: it exits at once. Elsewhere nothing.
+    SIGTERM ends the worker at once: the handler a forked worker inherits (the CLI's, which
+    stops a command as Ctrl-C does) is its parent's to run."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if not sys.platform.startswith("linux"):
         return
     libc = ctypes.CDLL(None, use_errno=True)

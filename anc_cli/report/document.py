@@ -9,7 +9,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from anc_cli.atomic import atomic_path, write_text
+from anc_cli.atomic import atomic_path, one_writer, write_text
 from anc_cli.report import generalisation
 from anc_cli.report.collect import Collection, collect
 from anc_cli.report.figures import FIGURES, draw_all
@@ -40,14 +40,16 @@ class Report:
 
 
 def build_report(folder: os.PathLike | str, out: os.PathLike | str) -> Report:
-    """Collect ``folder``'s artefacts, draw the figures into ``out``, write both documents."""
+    """Collect ``folder``'s artefacts, draw the figures into ``out``, write both documents
+    (:class:`anc_cli.atomic.InUse` when another process is writing into ``out``)."""
     found = collect(folder)
     out = Path(out)
-    report = Report(Path(folder), out, experiment_rows(found), findings(found),
-                    generalisation.rows(found), draw_all(found, out),
-                    copy_animations(found, out))
-    write_text(out / "report.md", markdown(report, found))
-    write_text(out / "index.html", page(report, found))
+    with one_writer(out, folder=True):
+        report = Report(Path(folder), out, experiment_rows(found), findings(found),
+                        generalisation.rows(found), draw_all(found, out),
+                        copy_animations(found, out))
+        write_text(out / "report.md", markdown(report, found))
+        write_text(out / "index.html", page(report, found))
     return report
 
 

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from anc_cli.atomic import atomic_path, write_text
+from anc_cli.atomic import atomic_path, one_writer, write_text
 from anc_cli.report.sweep import MEASURES, Group, groups, statistics
 from anc_cli.report.table import md, verdict
 from anc_cli.store.format import ArtefactError
@@ -39,9 +39,10 @@ def build_sweep_report(folder: Path, out: Path) -> SweepReport:
     found = groups(folder)
     if not found:
         raise ArtefactError(folder, "holds no sweep runs (seed-<k>.h5)")
-    made = SweepReport(folder, out, statistics(found), {"measures": strip_plot(found, out)})
-    write_text(out / "report.md", markdown(made))
-    write_text(out / "index.html", page(made))
+    with one_writer(out, folder=True):  # (InUse: another process writes into ``out``)
+        made = SweepReport(folder, out, statistics(found), {"measures": strip_plot(found, out)})
+        write_text(out / "report.md", markdown(made))
+        write_text(out / "index.html", page(made))
     return made
 
 

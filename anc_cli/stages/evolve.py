@@ -17,12 +17,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from anc_cli.atomic import WriteError, one_writer
 from anc_cli.brain.genome import GeneLayout, initial_chromosome
 from anc_cli.builds import mismatches
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule, Strategy
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.driver import Evaluator, run
+from anc_cli.evolve.driver import NO_TLS, Evaluator, TlsFiles, run
 from anc_cli.evolve.fitness import Problem, evaluate
 from anc_cli.seeding import run_stream
 from anc_cli.sim.game import WON
@@ -50,6 +51,7 @@ class EvolveRequest:
     resume: bool = False
     checkpoint_every_s: float = 5.0
     scheduler: str | None = None  # a Dask scheduler's address or file: the games go there
+    tls: TlsFiles = NO_TLS  # the client's certificates for a tls:// scheduler
 
 
 Progress = Callable[[ClimbState, float], None]
@@ -99,7 +101,21 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
     """Run (or resume) an evolution; returns the summary written into the artefact. With
     ``request.scheduler``, the games are played on that Dask cluster (through ``client`` when
     given: a sweep's runs share one, each guessing ahead for ``cluster_workers`` of its
-    threads), else on ``request.workers`` local processes."""
+    threads), else on ``request.workers`` local processes.
+
+    :class:`anc_cli.lock.InUse` when another process is writing ``request.out``;
+    :class:`anc_cli.atomic.WriteError` when a checkpoint cannot be written (a full disk), the
+    last one kept, and the error says so."""
+    with one_writer(request.out):
+        return _evolve(request, progress, client, cluster_workers)
+
+
+def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | None,
+            cluster_workers: int | None) -> dict[str, Any]:
+    if request.scheduler is not None and client is None:  # bad TLS: one line, before any game
+        from anc_cli.evolve.cluster import check_tls
+
+        check_tls(request.scheduler, request.tls)
     problem, inputs = load_problem(request.traces, request.weights_dir, request.controller,
                                    request.seed)
     trace, layout = problem.trace, layout_of(problem)
@@ -113,16 +129,22 @@ def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
     began, evaluations_before = time.monotonic(), state.evaluations
     summary: dict[str, Any] = {}
     warnings = [] if record is None else _resumed_builds(record)
+    kept = [] if record is None else [record.done]  # this run's checkpoints at request.out
 
     def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
         summary.clear()
         rate = (state.evaluations - evaluations_before) / max(time.monotonic() - began, 1e-9)
         fired = request.stop.reasons(state, elapsed_s, request.evolve.replays_parent)
         summary.update(_summary(state, request, elapsed_s, fired, rate), warnings=warnings)
-        write_evolution(request.out, state, initial, evolve=request.evolve,
-                        controller=request.controller, world=trace.world, layout=layout,
-                        seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
-                        summary=summary)
+        try:
+            write_evolution(request.out, state, initial, evolve=request.evolve,
+                            controller=request.controller, world=trace.world, layout=layout,
+                            seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
+                            summary=summary)
+        except WriteError as err:
+            raise err.noted(_kept(request.out) if kept else "no checkpoint of it was written") \
+                from None
+        kept.append(done)
 
     with _evaluator(problem, request, client, cluster_workers, warnings) as evaluator:
         climber = _strategy(request, state, initial, layout)
@@ -163,10 +185,20 @@ def _evaluator(problem: Problem, request: EvolveRequest, client: Client | None,
 
     with ExitStack() as stack:
         if client is None:
-            client = stack.enter_context(connect(request.scheduler))
+            client = stack.enter_context(connect(request.scheduler, tls=request.tls))
         warnings += [f"{worker}: its games may give other bits than this machine's"
                      for worker in build_mismatches(client)]
         yield stack.enter_context(ClusterEvaluator(problem, client, cluster_workers))
+
+
+def _kept(out: Path) -> str:
+    """What a failed checkpoint leaves: the last one, which ``--resume`` continues."""
+    try:
+        kept = read_evolution(out)
+    except ArtefactError:
+        return "no checkpoint of it was kept"
+    return (f"its last checkpoint ({kept.state.evaluations} mutants) is kept: --resume "
+            f"continues it once the file can be written")
 
 
 def _resumed_builds(record: EvolutionRecord) -> list[str]:

@@ -35,7 +35,7 @@ from typing import Any
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import ClimbState
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.driver import die_with
+from anc_cli.evolve.driver import NO_TLS, TlsFiles, die_with
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import play_set, set_inputs, trace_set
 from anc_cli.stages.replay import replay_evolved
@@ -233,11 +233,13 @@ def figures_of(run: SweepRun, summary: dict[str, Any] | None = None) -> dict[str
 
 # ------------------------------------------------------------------ the sweep
 def run_sweep(runs: list[SweepRun], held_out: list[Path], draws: int, workers: int,
-              scheduler: str | None, report: Report) -> dict[str, Any]:
+              scheduler: str | None, report: Report,
+              tls: TlsFiles = NO_TLS) -> dict[str, Any]:
     """Run every unfinished run of ``runs`` (``workers`` at once locally, or on the cluster
     at ``scheduler``); returns the sweep's summary. ``report(out, figures)`` is called here,
     in this thread, as runs go on and end. KeyboardInterrupt once the runs under way have
-    stopped at their last checkpoints."""
+    stopped at their last checkpoints. ``tls``: the certificates for a ``tls://``
+    scheduler."""
     held = trace_set(held_out) if held_out else ()
     runs = [_placed(run, scheduler) for run in runs]
     statuses = {run.out: status(run, held) for run in runs}
@@ -248,7 +250,7 @@ def run_sweep(runs: list[SweepRun], held_out: list[Path], draws: int, workers: i
             results[run.out] = figures_of(run)
             report(str(run.out), dict(results[run.out], done=True))
     if todo:
-        with _runner(len(todo), workers, scheduler) as runner:
+        with _runner(len(todo), workers, scheduler, tls) as runner:
             futures = {runner.submit(run, held, draws): run for run in todo}
             try:
                 for future in runner.as_done(futures, report):
@@ -311,7 +313,8 @@ class _Runner:
 
 
 @contextmanager
-def _runner(count: int, workers: int, scheduler: str | None) -> Iterator[_Runner]:
+def _runner(count: int, workers: int, scheduler: str | None,
+            tls: TlsFiles) -> Iterator[_Runner]:
     with ExitStack() as stack:
         if scheduler is None:
             context = multiprocessing.get_context()
@@ -323,7 +326,7 @@ def _runner(count: int, workers: int, scheduler: str | None) -> Iterator[_Runner
             return
         from anc_cli.evolve.cluster import connect
 
-        client = stack.enter_context(connect(scheduler))
+        client = stack.enter_context(connect(scheduler, tls=tls))
         threads = max(1, sum(client.nthreads().values()))
         at_once = min(count, threads)  # each run guesses ahead for its share of the threads
         pool = stack.enter_context(ThreadPoolExecutor(at_once))

@@ -15,8 +15,9 @@ with a file -- missing, a directory, empty, not HDF5, truncated, not an anc arte
 kind, a newer schema, a missing dataset, non-finite values -- raises :class:`ArtefactError`,
 whose text is one line naming the file and the problem.
 
-Writes are atomic: the file is written under a temporary name beside the target and renamed over
-it once complete: an interrupted write never leaves a half-written artefact, nor loses the last.
+Writes are atomic: the file is made in memory, written under a temporary name beside the target
+and renamed over it once complete: an interrupted write never leaves a half-written artefact, nor
+loses the last, and a write that fails is one :class:`anc_cli.atomic.WriteError`.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import h5py
 import numpy as np
 
 from anc_cli import __version__
-from anc_cli.atomic import atomic_path
+from anc_cli.atomic import write_bytes
 from anc_cli.builds import builds
 
 ROOT_ATTRS = ("anc_kind", "anc_schema", "anc_version", "created_utc", "config", "seed", "inputs")
@@ -171,20 +172,22 @@ def write_artefact(
     summary: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write an artefact of ``kind`` (current schema) atomically to ``path``; returns the path.
-
-    ``datasets`` maps dataset paths to array-likes. Raises ``ValueError`` when a dataset the
-    kind requires is missing (a programming error, not bad input).
-    """
+    ``datasets`` maps dataset paths to array-likes. ``ValueError`` when a dataset the kind
+    requires is missing (a programming error, not bad input)."""
     path = Path(path)
     spec = _REGISTRY[(kind, current_schema(kind))]
     missing = [name for name in spec.required if name not in datasets]
     if missing:
         raise ValueError(f"{kind} artefact lacks required datasets {missing}")
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as fh:
+    # made in memory, written by Python's I/O: a full disk is one OSError (HDF5 writing to
+    # the disk kept a half-closed file, and crashed on it at exit with SIGSEGV)
+    with h5py.File(path.name, "w", driver="core", backing_store=False) as fh:
         _write_root(fh, kind, spec.schema, config, seed, inputs, meta, summary)
         for name, value in datasets.items():
             fh.create_dataset(name, data=_as_array(value), track_times=False)
-    return path
+        fh.flush()
+        image = fh.id.get_file_image()
+    return write_bytes(path, image)
 
 
 def _write_root(fh, kind, schema, config, seed, inputs, meta, summary) -> None:
