@@ -267,6 +267,18 @@ def test_sigterm_stops_a_run_in_one_line_its_checkpoint_kept_and_resume_ends_it(
     assert same_run(whole, out)
 
 
+def test_sigterm_mid_pretraining_keeps_the_nets_it_finished(tmp_path):
+    out = tmp_path / "nets"
+    process = subprocess.Popen([sys.executable, "-m", "anc_cli", "pretrain", "all", "--out-dir",
+                                str(out), "--quiet"], stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: (out / "timing.h5").exists(), process)
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 143 and stderr.strip() == "anc: error: terminated (SIGTERM)"
+    assert read_artefact(out / "timing.h5").kind == "weights"  # finished before: kept whole
+    assert temporary_files(tmp_path) == []
+
+
 def test_a_second_writer_is_refused_and_a_killed_ones_lock_and_leftovers_block_nothing(
         runner, short_trace, tmp_path):
     out = tmp_path / "run.h5"

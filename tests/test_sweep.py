@@ -86,8 +86,10 @@ def test_a_grid_gives_a_folder_per_setting_with_the_settings_runs(runner, short_
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="process groups: POSIX")
+@pytest.mark.parametrize(("stop", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["ctrl-c", "sigterm"])
 def test_an_interrupted_sweep_resumes_to_the_same_runs(runner, short_trace, serial_runs,
-                                                        tmp_path):
+                                                        tmp_path, stop, status):
     command = [sys.executable, "-m", "anc_cli", *sweep_args(
         short_trace, tmp_path, "0-1", "--workers", "2", "--checkpoint-seconds", "0")]
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -95,10 +97,11 @@ def test_an_interrupted_sweep_resumes_to_the_same_runs(runner, short_trace, seri
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not _under_way(tmp_path / "seed-0.h5"):
         time.sleep(0.05)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(stop)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
+    assert process.returncode == status and len(stderr.strip().splitlines()) == 1, stderr
     assert not read_artefact(tmp_path / "seed-0.h5").meta["done"]
+    assert not list(tmp_path.rglob("*.tmp")) and not list(tmp_path.rglob("*.lock"))
     result = runner.invoke(app, sweep_args(short_trace, tmp_path, "0-1", "--workers", "2"))
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["results"][0]["status"] == "unfinished"
