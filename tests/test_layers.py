@@ -34,14 +34,17 @@ MAY_IMPORT = {
     "stages": {"leaves", "sim", "brain", "evolve", "store", "view"},
     "report": {"leaves", "brain", "store", "stages"},
     "envs": {"leaves", "sim", "store", "view", "stages"},
-    "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report", "envs"},
+    "web": {"leaves", "sim", "brain", "evolve", "store", "view", "stages"},
+    "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report", "envs",
+            "web"},
 }
 # the package's root registers the Gymnasium env (anc_cli.envs' __init__ imports no module of
 # anc), so that gym.make("anc/CoconutDance-v0") works once anc_cli is imported
 ROOT_MAY_IMPORT = {"anc_cli.envs"}
 ONLY_IN = {"pymunk": "sim", "typer": "cli", "rich": "cli", "click": "cli", "h5py": "store",
            "matplotlib": "report", "PIL": "view", "distributed": "evolve", "dask": "evolve",
-           "gymnasium": "envs", "cma": "evolve"}
+           "gymnasium": "envs", "cma": "evolve", "starlette": "web", "uvicorn": "web",
+           "websockets": "web"}
 MAX_LINES = 400
 
 

@@ -232,14 +232,15 @@ def _init_worker(problem: Problem, version, out, parent: int) -> None:
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
 
 
-def die_with(parent: int) -> None:
+def die_with(parent: int, default_sigterm: bool = True) -> None:
     """On Linux, have the kernel SIGKILL this worker when the process that started it dies:
     a parent killed with SIGKILL (the OOM killer, a batch system's walltime) runs no clean-up,
     and its workers would otherwise play on, orphaned, for ever. A parent that died before the
     request leaves this worker re-parented already: it exits at once. Elsewhere nothing.
-    SIGTERM ends the worker at once: the handler a forked worker inherits (the CLI's, which
-    stops a command as Ctrl-C does) is its parent's to run."""
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    SIGTERM ends the worker at once (``default_sigterm``): the handler a forked worker inherits
+    (the CLI's, which stops a command as Ctrl-C does) is its parent's to run."""
+    if default_sigterm:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     if not sys.platform.startswith("linux"):
         return
     libc = ctypes.CDLL(None, use_errno=True)

@@ -94,6 +94,7 @@ class LiveGame:
         self.episode = Episode(world, self.player, controller)
         self.actions: list[tuple[int, int]] = []
         self.end: GameEnd | None = None
+        self.outputs = np.full(world.cfg.n_joints, 0.5)  # the last tick's muscle commands u
 
     @property
     def over(self) -> bool:
@@ -103,7 +104,7 @@ class LiveGame:
         """One tick with the held keys' ``action``; ``release`` lets the ball go (once)."""
         world = self.world
         self.player.action, self.player.release = action, release
-        self.episode.step()
+        self.outputs, _ = self.episode.step()
         self.actions.append((action.move, action.bend))
         if world.outcome is not None and self.end is None:
             self.end = GameEnd(world.outcome, world.tick, _ball(world))

@@ -7,7 +7,9 @@ it was recorded in; ``meta`` the release tick, the ball's start and the producer
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,20 +23,28 @@ from anc_cli.store.format import (
     write_artefact,
 )
 
+SUMMARISED = ("partner", "outcome", "player", "finished", "instruction")  # of a game played
+
 TRACE = register_kind(
     KindSpec(kind="trace", schema=1, required=("actions/move", "actions/bend"),
              same_length=(("actions/move", "actions/bend"),))
 )
 
 
-def write_trace(path: os.PathLike | str, trace: Trace, seed: int) -> Path:
-    """Write ``trace`` as a ``trace`` artefact."""
+def write_trace(path: os.PathLike | str, trace: Trace, seed: int,
+                played: Mapping[str, Any] | None = None) -> Path:
+    """Write ``trace`` as a ``trace`` artefact. ``played``: how a game played live went (the
+    partner, the outcome shown, who played, ...), kept in ``meta["played"]``, and its partner,
+    outcome and player in the summary (``anc info GAME.h5 --json``)."""
     meta = {"release_tick": trace.release_tick, "ball_start": list(trace.ball_start),
             "producer": trace.producer}
     summary = {"producer": trace.producer, "seconds": round(trace.seconds, 3),
                "release_tick": trace.release_tick,
                "move_ticks": int(np.count_nonzero(trace.move)),
                "bend_ticks": int(np.count_nonzero(trace.bend))}
+    if played is not None:
+        meta["played"] = dict(played)
+        summary.update({name: played.get(name) for name in SUMMARISED})
     datasets = {"actions/move": trace.move.astype(np.int8),
                 "actions/bend": trace.bend.astype(np.int8)}
     return write_artefact(path, TRACE.kind, datasets, config=trace.world.to_dict(), seed=seed,

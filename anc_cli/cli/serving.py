@@ -1,0 +1,69 @@
+"""``anc serve``: the coconut dance in a browser, each game saved as a trace artefact."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from anc_cli.cli.app import CliError, app
+
+
+@app.command(epilog="Examples: anc serve (http://127.0.0.1:8000/, games into traces/played) ; "
+             "anc serve --robots artefacts --out-dir traces/played ; anc serve --controller "
+             "artefacts/evolved-low.h5 --instruction 'stay mostly passive' ; anc serve --host "
+             "0.0.0.0 --port 8000 (for other machines: a token is made and printed in the URL)")
+def serve(
+    host: Annotated[str, typer.Option("--host", help="The address to listen on. Any but "
+                                      "127.0.0.1 needs a token (made if --token is not "
+                                      "given).")] = "127.0.0.1",
+    port: Annotated[int, typer.Option("--port", min=0, max=65535,
+                                      help="The port (0: a free one).")] = 8000,
+    out_dir: Annotated[Path, typer.Option("--out-dir", help="Folder of the games played, one "
+                                          "trace artefact each.")] = Path("traces/played"),
+    controller: Annotated[Path | None, typer.Option(
+        "--controller", help="Every game beside this evolved robot (an evolution "
+        "artefact).")] = None,
+    baseline: Annotated[str | None, typer.Option(
+        "--baseline", help="Every game beside a reference robot: straight or wave.")] = None,
+    robots: Annotated[Path | None, typer.Option(
+        "--robots", help="Offer the evolved robots of this folder on the page, beside the "
+        "baselines.")] = None,
+    seconds: Annotated[float, typer.Option("--seconds", min=2.0, max=300.0,
+                                           help="A game's length, s.")] = 20.0,
+    instruction: Annotated[str, typer.Option(
+        "--instruction", help="Shown before each game and kept with it, e.g. 'do most of "
+        "the work'.")] = "",
+    token: Annotated[str | None, typer.Option(
+        "--token", help="Every request must carry ?token=T (the page keeps it).")] = None,
+    workers: Annotated[int, typer.Option(
+        "--workers", min=1, max=64, help="Processes that play the games (each game in its "
+        "connection's; one holds about 15 players at 60 ticks a second on a 2-core machine). "
+        "Default: the cores.")] = min(8, os.cpu_count() or 1),
+) -> None:
+    """Play the coconut dance in a web browser beside a robot; each game is saved as a trace
+    (producer human) that anc evolve and anc replay read.
+
+    The server plays the game at the control rate (60 ticks a second) and the page draws it:
+    left/right (or a/d) move the wall, up/down (w/s) roll its bulge, space releases the ball;
+    buttons do the same on a touch screen. Each saved game records its partner, the outcome
+    the page showed, the instruction, the player's id (the server's) and the round-trip times;
+    anc replay of the game beside that partner gives that outcome exactly. Stop with Ctrl-C:
+    a game under way is saved, marked unfinished.
+    """
+    from anc_cli.web.server import ServeError, bound, fixed_partner, prepare
+    from anc_cli.web.server import serve as run_server
+
+    try:
+        fixed = fixed_partner(controller, baseline)
+        settings = prepare(out_dir, robots, fixed, token, host, seconds, instruction)
+        sock = bound(host, port)
+    except ServeError as err:
+        raise CliError(str(err)) from None
+
+    def ready(url: str) -> None:
+        typer.echo(f"anc serve: playing at {url} (games into {out_dir}; Ctrl-C stops)")
+
+    run_server(settings, sock, ready, host, workers)

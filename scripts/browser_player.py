@@ -1,0 +1,145 @@
+"""Play games in ``anc serve``'s page in a real browser, as a person at the keyboard would:
+Debian's chromium, headless, driven by Selenium through Debian's chromedriver (nothing is
+downloaded), real key presses and releases, the page's status read to decide what to do next.
+
+The twin of ``scripts/hand_games.py``: the player holds ← until the squeeze reads what it aims
+for (1.5-5 cm), waits 0.3-3 s (a busy one 0.3-1 s), releases the ball with space, and then
+idles (``low``: a passive wall) or rolls bulges by holding ↑ in bursts (``high``), pressing ←
+again when the squeeze slackens. A ``careless`` player releases the ball before squeezing it
+(beside a robot that stands straight, it falls: a lost game). Its habits are drawn from its
+seed; the keys land when the real clock says, so a game is recorded data: the trace the
+server saves is what replays exactly.
+
+    python scripts/browser_player.py http://127.0.0.1:8000/ --games 2 --habits high --seed 1
+
+Prints one JSON line a game: the outcome the page showed and the file the server saved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+import numpy as np
+
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+CHROMEDRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
+BROWSER_FLAGS = ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                 "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--window-size=1100,900")
+
+
+@contextmanager
+def browser() -> Iterator:
+    """A headless chromium under Selenium (the machine's own browser and driver)."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in BROWSER_FLAGS:
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+class Page:
+    """The game's page as a player sees it: the status line's numbers and its keyboard."""
+
+    def __init__(self, driver, url: str) -> None:
+        from selenium.webdriver.common.action_chains import ActionChains
+        from selenium.webdriver.common.by import By
+        from selenium.webdriver.common.keys import Keys
+
+        self.driver, self.keys, self.by = driver, Keys, By
+        self.chain = ActionChains
+        driver.get(url)
+        self.status = driver.find_element(By.ID, "status")
+
+    def state(self) -> str:
+        return self.status.get_attribute("data-state") or ""
+
+    def wait_for(self, *states: str, timeout_s: float = 30.0) -> str:
+        deadline = time.monotonic() + timeout_s
+        while (state := self.state()) not in states:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the page stayed '{state}', not {states}")
+            time.sleep(0.02)
+        return state
+
+    def squeeze_cm(self) -> float:
+        value = self.status.get_attribute("data-squeeze-cm")
+        return float(value) if value else 0.0
+
+    def start(self, partner: str | None = None) -> None:
+        self.wait_for("idle", "over")
+        if partner is not None:
+            from selenium.webdriver.support.ui import Select
+
+            Select(self.driver.find_element(self.by.ID, "partner")).select_by_value(partner)
+        self.driver.find_element(self.by.ID, "start").click()
+        self.wait_for("playing", timeout_s=15.0)
+
+    def hold(self, key: str, seconds: float) -> None:
+        """Press ``key`` (an arrow's name: LEFT, UP) and let it go ``seconds`` later."""
+        name = getattr(self.keys, f"ARROW_{key}")
+        self.chain(self.driver).key_down(name).pause(seconds).key_up(name).perform()
+
+    def release(self) -> None:
+        self.chain(self.driver).send_keys(" ").perform()
+
+    def result(self) -> dict[str, str]:
+        self.wait_for("over", timeout_s=120.0)
+        return {"outcome": self.status.get_attribute("data-outcome"),
+                "saved": self.status.get_attribute("data-saved")}
+
+
+def play(page: Page, habits: str, rng: np.random.Generator, partner: str | None) -> dict:
+    """One game by a player of ``habits`` (low or high) whose choices ``rng`` draws."""
+    aim_cm = 0.0 if habits == "careless" else rng.uniform(1.5, 5.0)
+    page.start(partner)
+    time.sleep(rng.uniform(0.2, 0.8))  # looks at the picture, then starts
+    began = time.monotonic()
+    while page.squeeze_cm() < aim_cm and time.monotonic() - began < 6.0:
+        page.hold("LEFT", rng.uniform(0.1, 0.4))  # a tap, or a short hold
+        time.sleep(rng.uniform(0.2, 0.4))  # watches the wall settle
+    time.sleep(rng.uniform(0.3, 1.0 if habits == "high" else 3.0))
+    page.release()
+    delay = rng.uniform(0.2, 1.0)
+    released = time.monotonic()
+    while page.state() == "playing":
+        if habits == "high" and time.monotonic() - released > delay:
+            page.hold("UP", rng.uniform(1.5, 3.0))
+            if page.squeeze_cm() < 0.5 * aim_cm:
+                page.hold("LEFT", 0.1)
+        else:
+            time.sleep(0.1)
+    return {"habits": habits, "aim_cm": round(aim_cm, 2), **page.result()}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("url", help="the page anc serve printed")
+    parser.add_argument("--games", type=int, default=1)
+    parser.add_argument("--habits", choices=("low", "high", "careless"), default="low")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--partner", default=None, help="a partner's id on the page "
+                        "(baseline:straight, robot:NAME); default: the page's first")
+    args = parser.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    with browser() as driver:
+        page = Page(driver, args.url)
+        for _ in range(args.games):
+            print(json.dumps(play(page, args.habits, rng, args.partner)), flush=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

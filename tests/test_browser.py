@@ -1,0 +1,74 @@
+"""``anc serve`` in a real browser: Debian's chromium, headless, driven by Selenium through
+Debian's chromedriver (``scripts/browser_player.py``, real key presses). The player wins and
+loses games, and every saved game is a human trace that replays beside its partner to the
+outcome the page showed. Skipped, saying so, where the browser or its driver is missing
+(``.ci/run`` installs both)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from anc_cli.cli import app
+from anc_cli.store.format import read_artefact
+from tests.test_evolve import ROOT
+
+PLAYER = ROOT / "scripts" / "browser_player.py"
+pytestmark = pytest.mark.skipif(
+    not (shutil.which("chromium") and shutil.which("chromedriver")),
+    reason="no chromium and chromedriver here (apt-get install chromium chromium-driver; "
+           ".ci/run does)")
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    """``anc serve`` in its own process, 14-s games; (its URL, its games' folder)."""
+    games = tmp_path_factory.mktemp("games")
+    process = subprocess.Popen([sys.executable, "-m", "anc_cli", "serve", "--port", "0",
+                                "--seconds", "14", "--out-dir", str(games)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = process.stdout.readline()
+    assert line.startswith("anc serve: playing at "), process.stderr.read()
+    yield line.split()[4], games
+    process.send_signal(signal.SIGTERM)
+    process.wait(timeout=30)
+
+
+def browser_games(url: str, *options: str) -> list[dict]:
+    done = subprocess.run([sys.executable, str(PLAYER), url, *options], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return [json.loads(line) for line in done.stdout.splitlines()]
+
+
+def replayed_outcome(runner, game: Path, partner: str) -> str | None:
+    baseline = partner.split(":")[1]
+    result = runner.invoke(app, ["replay", "--baseline", baseline, "--trace", str(game),
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)["outcome"]
+
+
+def test_a_scripted_player_wins_and_loses_in_the_browser_and_its_games_replay(runner, server):
+    url, folder = server
+    games = [*browser_games(url, "--games", "2", "--habits", "high", "--seed", "3",
+                            "--partner", "baseline:wave"),
+             *browser_games(url, "--games", "1", "--habits", "careless", "--seed", "4")]
+    assert len(games) == 3
+    shown = [game["outcome"] for game in games]
+    assert "won" in shown[:2] and shown[2] == "lost", games  # lifted out; dropped
+    for game in games:
+        saved = folder / game["saved"]
+        artefact = read_artefact(saved, "trace")
+        played = artefact.meta["played"]
+        assert artefact.summary["producer"] == "human" and played["finished"]
+        recorded = played["outcome"] or "undecided"
+        assert recorded == game["outcome"]  # what the page showed is what was saved
+        assert (replayed_outcome(runner, saved, played["partner"]) or "undecided") == recorded
+        assert played["round_trip_ms"]["count"] >= 5 and played["late_ticks"] is not None
