@@ -6,7 +6,9 @@ The twin of ``scripts/hand_games.py``: the player holds ← until the squeeze re
 for (1.5-5 cm), waits 0.3-3 s (a busy one 0.3-1 s), releases the ball with space, and then
 idles (``low``: a passive wall) or rolls bulges by holding ↑ in bursts (``high``), pressing ←
 again when the squeeze slackens. A ``careless`` player releases the ball before squeezing it
-(beside a robot that stands straight, it falls: a lost game). Its habits are drawn from its
+(beside a robot that stands straight, it falls: a lost game). An ``instructed`` player reads
+the instruction the page shows before each game (a study's) and plays ``low`` where it says
+passive, else ``high``. Its habits are drawn from its
 seed; the keys land when the real clock says, so a game is recorded data: the trace the
 server saves is what replays exactly.
 
@@ -75,17 +77,28 @@ class Page:
             time.sleep(0.02)
         return state
 
+    def instruction(self) -> str:
+        return self.driver.find_element(self.by.ID, "instruction").text
+
     def squeeze_cm(self) -> float:
         value = self.status.get_attribute("data-squeeze-cm")
         return float(value) if value else 0.0
 
     def start(self, partner: str | None = None) -> None:
-        self.wait_for("idle", "over")
+        """Start a game (StopIteration once a study's games are all played)."""
+        button = self.driver.find_element(self.by.ID, "start")
+        deadline = time.monotonic() + 30.0
+        while not (self.state() in ("idle", "over") and button.is_enabled()):
+            if self.state() == "done":
+                raise StopIteration("the study is complete")
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the page stayed '{self.state()}'")
+            time.sleep(0.02)
         if partner is not None:
             from selenium.webdriver.support.ui import Select
 
             Select(self.driver.find_element(self.by.ID, "partner")).select_by_value(partner)
-        self.driver.find_element(self.by.ID, "start").click()
+        button.click()
         self.wait_for("playing", timeout_s=15.0)
 
     def hold(self, key: str, seconds: float) -> None:
@@ -97,15 +110,17 @@ class Page:
         self.chain(self.driver).send_keys(" ").perform()
 
     def result(self) -> dict[str, str]:
-        self.wait_for("over", timeout_s=120.0)
+        self.wait_for("over", "done", timeout_s=120.0)  # (done: a study's last game)
         return {"outcome": self.status.get_attribute("data-outcome"),
                 "saved": self.status.get_attribute("data-saved")}
 
 
 def play(page: Page, habits: str, rng: np.random.Generator, partner: str | None) -> dict:
-    """One game by a player of ``habits`` (low or high) whose choices ``rng`` draws."""
-    aim_cm = 0.0 if habits == "careless" else rng.uniform(1.5, 5.0)
+    """One game by a player of ``habits`` whose choices ``rng`` draws."""
     page.start(partner)
+    if habits == "instructed":
+        habits = "low" if "passive" in page.instruction().lower() else "high"
+    aim_cm = 0.0 if habits == "careless" else rng.uniform(1.5, 5.0)
     time.sleep(rng.uniform(0.2, 0.8))  # looks at the picture, then starts
     began = time.monotonic()
     while page.squeeze_cm() < aim_cm and time.monotonic() - began < 6.0:
@@ -129,7 +144,8 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("url", help="the page anc serve printed")
     parser.add_argument("--games", type=int, default=1)
-    parser.add_argument("--habits", choices=("low", "high", "careless"), default="low")
+    parser.add_argument("--habits", choices=("low", "high", "careless", "instructed"),
+                        default="low")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--partner", default=None, help="a partner's id on the page "
                         "(baseline:straight, robot:NAME); default: the page's first")
@@ -138,7 +154,11 @@ def main(argv: list[str] | None = None) -> None:
     with browser() as driver:
         page = Page(driver, args.url)
         for _ in range(args.games):
-            print(json.dumps(play(page, args.habits, rng, args.partner)), flush=True)
+            try:
+                game = play(page, args.habits, rng, args.partner)
+            except StopIteration:  # (a study's participant has played every game)
+                break
+            print(json.dumps(game), flush=True)
 
 
 if __name__ == "__main__":

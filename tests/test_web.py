@@ -300,3 +300,28 @@ def test_sigterm_mid_game_saves_the_game_unfinished_and_stops_in_one_line(tmp_pa
     assert len(games) == 1 and not read_artefact(games[0]).meta["played"]["finished"]
     assert not list((tmp_path / "games").glob("*.tmp"))
     assert os.path.getsize(games[0]) > 0
+
+
+def test_the_replay_page_plays_the_games_and_trajectories_the_server_lists(runner, tmp_path):
+    robots = tmp_path / "robots"
+    trajectory = robots / "replay-wave.h5"
+    assert runner.invoke(app, ["replay", "--baseline", "wave", "--trace",
+                               str(ROOT / "traces" / "low.h5"), "--out", str(trajectory),
+                               "--quiet"]).exit_code == 0
+    settings = settings_in(tmp_path / "games", robots=robots)
+    settings.out_dir.mkdir()
+    with TestClient(make_app(settings)) as client:
+        game_over_websocket(client)
+        assert "Replays" in client.get("/replay").text
+        listed = {r["id"]: r for r in client.get("/api/recordings").json()["recordings"]}
+        game = f"games:{settings.games_saved[0].name}"
+        assert set(listed) == {"robots:replay-wave.h5", game}
+        assert listed[game]["kind"] == "trace" and listed[game]["partner"] == "baseline:straight"
+        played = client.get(f"/api/recordings/{game}").json()
+        assert len(played["t"]) == 120 and len(played["robot"][0]) == 48
+        assert played["series"]["flop5_state"] is None  # a baseline: no controller state
+        drawn = client.get("/api/recordings/robots:replay-wave.h5").json()
+        stored = read_artefact(trajectory)
+        assert drawn["ball"][-1] == [round(v, 4) for v in stored["ball/position"][-1]]
+        for key in ("games:../../etc/passwd", "robots:%2e%2e%2fetc%2fpasswd", "junk"):
+            assert client.get(f"/api/recordings/{key}").status_code == 404

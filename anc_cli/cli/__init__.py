@@ -14,6 +14,7 @@ from anc_cli.cli import (  # noqa: F401  (registers the commands)
     commands,
     evolving,
     serving,
+    studying,
     sweeping,
 )
 from anc_cli.cli.app import app, main, reflow_help

@@ -185,7 +185,9 @@ def report_result(summary: dict[str, Any], as_json: bool, quiet: bool) -> None:
 def reflow_help() -> None:
     """Each command's help from its docstring, paragraphs joined into single lines (the
     terminal wraps them; the docstring's own line breaks would show)."""
-    for command in app.registered_commands:
+    groups = [group.typer_instance for group in app.registered_groups]
+    for command in [*app.registered_commands,
+                    *(c for group in groups for c in group.registered_commands)]:
         if command.help is None and command.callback is not None:
             text = inspect.cleandoc(command.callback.__doc__ or "")
             command.help = "\n\n".join(" ".join(p.split()) for p in text.split("\n\n"))

@@ -29,6 +29,7 @@ from anc_cli.cli.render import (
     render_info,
     render_pretrain,
     render_report,
+    render_study,
     render_sweep_report,
     stage_progress,
 )
@@ -297,14 +298,23 @@ def report(
     of activity, pretraining curves and bars; a table sets the experiments against the paper's
     findings. On a sweep: each group's median, IQR and bootstrap 95 % CI per measure, and
     each finding's test across seeds (Mann-Whitney U and A12, or a binomial test), with strip
-    plots; --json gives them under sweep.groups and sweep.verdicts.
+    plots; --json gives them under sweep.groups and sweep.verdicts. On a study's folder
+    (anc serve --study): its games and outcomes by condition and by participant.
     """
     from anc_cli.report.document import build_report  # matplotlib: 0.5 s, only when needed
+    from anc_cli.report.study_document import build_study_report, is_study
     from anc_cli.report.sweep import is_sweep
     from anc_cli.report.sweep_document import build_sweep_report
 
     out = out if out is not None else folder / "report"
     writable(out, "--out", folder=True)
+    if folder.is_dir() and is_study(folder):  # a study's record (anc serve --study)
+        made = build_study_report(folder, out)
+        if as_json:
+            typer.echo(json.dumps(made.summary(), sort_keys=True))
+        elif not quiet:
+            render_study(made.record)
+        return
     sweep = folder.is_dir() and is_sweep(folder)
     made = build_sweep_report(folder, out) if sweep else build_report(folder, out)
     if as_json:

@@ -296,3 +296,25 @@ def _short(value: Any) -> str:
         return f"{value:.6g}"
     text = json.dumps(value) if not isinstance(value, str) else value
     return text if len(text) <= 120 else text[:117] + "..."
+
+
+def render_study(record: dict[str, Any]) -> None:
+    """A study's record (anc study status, anc report on a study): by condition, by
+    participant."""
+    table = Table(title=f"{record['participants']} participants, {record['sessions']} "
+                        f"sessions, {record['games']} games", title_justify="left")
+    for column in ("condition", "games", "finished", "won", "lost", "undecided"):
+        table.add_column(column)
+    for name, tally in sorted(record["conditions"].items()):
+        table.add_row(name, *(str(tally[k]) for k in ("games", "finished", "won", "lost",
+                                                       "undecided")))
+    stdout.print(table)
+    people = Table(title="by participant", title_justify="left")
+    for column in ("number", "participant", "order", "games"):
+        people.add_column(column, overflow="fold")
+    for participant in record["by_participant"]:
+        games = ", ".join(f"{g['condition']} {g['game']}: {g['outcome'] or 'undecided'}"
+                          for g in participant["games"])
+        people.add_row(str(participant["number"]), participant["id"],
+                       " → ".join(participant["order"]), games or "-")
+    stdout.print(people)

@@ -38,6 +38,11 @@ def serve(
         "the work'.")] = "",
     token: Annotated[str | None, typer.Option(
         "--token", help="Every request must carry ?token=T (the page keeps it).")] = None,
+    study: Annotated[Path | None, typer.Option(
+        "--study", help="Run a study declared in this TOML file: an intro (consent) text, "
+        "conditions (an instruction and a partner each), games per condition; participants "
+        "get ids and a counterbalanced order, and --out-dir holds the record (study.sqlite) "
+        "and the games (anc study status, anc study export).")] = None,
     workers: Annotated[int, typer.Option(
         "--workers", min=1, max=64, help="Processes that play the games (each game in its "
         "connection's; one holds about 15 players at 60 ticks a second on a 2-core machine). "
@@ -58,7 +63,10 @@ def serve(
 
     try:
         fixed = fixed_partner(controller, baseline)
-        settings = prepare(out_dir, robots, fixed, token, host, seconds, instruction)
+        if study is not None and (fixed is not None or robots is not None or instruction):
+            raise ServeError("--study sets the partners and instructions: drop --controller, "
+                             "--baseline, --robots and --instruction")
+        settings = prepare(out_dir, robots, fixed, token, host, seconds, instruction, study)
         sock = bound(host, port)
     except ServeError as err:
         raise CliError(str(err)) from None

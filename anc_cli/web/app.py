@@ -2,9 +2,10 @@
 websocket on which the server plays each game (:class:`Connection`).
 
 Routes: ``/`` (the game's page), ``/static/...`` (its script and style, shipped in the package:
-Starlette's StaticFiles refuses any path that leaves its folder), ``/api/partners`` and
-``/ws`` (a game). With a token every request and websocket must carry it (``?token=`` once,
-then the cookie the page is given); the websocket also checks that its Origin is this server.
+Starlette's StaticFiles refuses any path that leaves its folder), ``/api/partners``, ``/ws`` (a
+game), and ``/replay`` with ``/api/recordings[/ID]`` (a trajectory or a game, played back).
+With a token every request and websocket must carry it (``?token=`` once, then the cookie the
+page is given); the websocket also checks that its Origin is this server.
 """
 
 from __future__ import annotations
@@ -26,8 +27,12 @@ from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from anc_cli.store.format import ArtefactError
+from anc_cli.store.study import Condition, Study, read_study
 from anc_cli.web.protocol import BadMessage, RateLimit, parse
+from anc_cli.web.recordings import describe, listing, recording
 from anc_cli.web.session import COUNTDOWN_S, Partner, PlaySession, Ticker
+from anc_cli.web.studying import Progress, partner_of
 
 STATIC = Path(__file__).parent / "static"
 COOKIE = "anc_token"
@@ -46,6 +51,9 @@ class ServeSettings:
     instruction: str = ""
     token: str | None = None
     countdown_s: int = COUNTDOWN_S  # s of countdown before a game (the tests take 0)
+    robots: Path | None = None  # its trajectories are /replay's, beside the games
+    study_file: Path | None = None  # a study (anc_cli.store.study): its conditions fix the
+    study: Study | None = None  # partners and instructions, its record is in out_dir
     games_saved: list[Path] = field(default_factory=list)  # (this process's, for the tests)
 
 
@@ -62,7 +70,10 @@ def settings_to_json(settings: ServeSettings) -> str:
                        "partners": [partner(p) for p in settings.partners],
                        "fixed": partner(settings.fixed), "seconds": settings.seconds,
                        "instruction": settings.instruction, "token": settings.token,
-                       "countdown_s": settings.countdown_s})
+                       "countdown_s": settings.countdown_s,
+                       "robots": None if settings.robots is None else str(settings.robots),
+                       "study_file": None if settings.study_file is None
+                       else str(settings.study_file)})
 
 
 def app_from_environment() -> Starlette:
@@ -78,11 +89,14 @@ def app_from_environment() -> Starlette:
                                                    is None else Path(fields[2]), fields[3])
 
     die_with(os.getppid(), default_sigterm=False)  # (SIGTERM: uvicorn's graceful stop)
+    study_file = None if given["study_file"] is None else Path(given["study_file"])
     return make_app(ServeSettings(
         out_dir=Path(given["out_dir"]), partners=[partner(p) for p in given["partners"]],
         fixed=partner(given["fixed"]), seconds=given["seconds"],
         instruction=given["instruction"], token=given["token"],
-        countdown_s=given["countdown_s"]))
+        countdown_s=given["countdown_s"], study_file=study_file,
+        robots=None if given["robots"] is None else Path(given["robots"]),
+        study=None if study_file is None else read_study(study_file)))
 
 
 def make_app(settings: ServeSettings) -> Starlette:
@@ -97,6 +111,23 @@ def make_app(settings: ServeSettings) -> Starlette:
     async def partners(request: Request) -> Response:
         return JSONResponse(_offered(settings))
 
+    async def replay_page(request: Request) -> Response:
+        return FileResponse(STATIC / "replay.html")
+
+    async def recordings_list(request: Request) -> Response:
+        found = await asyncio.to_thread(listing, settings.robots, settings.out_dir)
+        return JSONResponse({"recordings": await asyncio.to_thread(describe, found)})
+
+    async def one_recording(request: Request) -> Response:
+        found = await asyncio.to_thread(listing, settings.robots, settings.out_dir)
+        path = found.get(request.path_params["key"])  # only what the server listed
+        if path is None:
+            return PlainTextResponse("no such recording", status_code=404)
+        try:
+            return JSONResponse(await asyncio.to_thread(recording, path))
+        except ArtefactError as err:
+            return PlainTextResponse(str(err), status_code=422)
+
     async def play(websocket: WebSocket) -> None:
         if not _same_origin(websocket):
             await websocket.close(code=1008)  # before accept: the handshake gets 403
@@ -105,16 +136,24 @@ def make_app(settings: ServeSettings) -> Starlette:
         await Connection(websocket, settings).run()
 
     routes = [Route("/", index), Route("/api/partners", partners),
+              Route("/replay", replay_page), Route("/api/recordings", recordings_list),
+              Route("/api/recordings/{key}", one_recording),
               WebSocketRoute("/ws", play), Mount("/static", StaticFiles(directory=STATIC))]
     gate = [Middleware(TokenGate, token=settings.token)] if settings.token else []
     return Starlette(routes=routes, middleware=gate)
 
 
 def _offered(settings: ServeSettings) -> dict[str, Any]:
+    study = settings.study
     chosen = [settings.fixed] if settings.fixed is not None else settings.partners
-    return {"partners": [p.describe() for p in chosen],
-            "fixed": settings.fixed is not None, "seconds": settings.seconds,
-            "instruction": settings.instruction}
+    offered = {"partners": [] if study else [p.describe() for p in chosen],
+               "fixed": settings.fixed is not None or study is not None,
+               "seconds": settings.seconds, "instruction": settings.instruction}
+    if study is not None:
+        offered["study"] = {"name": study.name, "intro": study.intro,
+                            "conditions": len(study.conditions),
+                            "games_per_condition": study.games_per_condition}
+    return offered
 
 
 def _same_origin(websocket: WebSocket) -> bool:
@@ -159,6 +198,9 @@ class Connection:
         self.dropped = 0
         self.pings: dict[int, float] = {}  # unanswered pings: their send times
         self.ping_count = 0
+        self.progress = None if settings.study is None else \
+            Progress(settings.study, settings.out_dir, self.player)
+        self.playing: tuple[Condition, int] | None = None  # (a study's) condition and game
 
     async def run(self) -> None:
         await self.send({"type": "hello", "player": self.player, **_offered(self.settings)})
@@ -171,6 +213,8 @@ class Connection:
             if self.game is not None and not self.game.done():
                 self.game.cancel()  # the game's own finally saves it, unfinished
                 await asyncio.gather(self.game, return_exceptions=True)
+            if self.progress is not None:
+                await asyncio.to_thread(self.progress.close)
 
     async def send(self, message: dict[str, Any]) -> None:
         await self.websocket.send_text(json.dumps(message, separators=(",", ":")))
@@ -204,15 +248,22 @@ class Connection:
         if self.game is not None and not self.game.done():
             await self.send({"type": "error", "message": "a game is under way"})
             return
-        partner = self._partner(partner_id)
+        settings, instruction = self.settings, self.settings.instruction
+        if self.progress is not None:  # a study: its next condition fixes partner and words
+            await asyncio.to_thread(self.progress.register)
+            self.playing = self.progress.next_game()
+            if self.playing is None:
+                await self.send(self.progress.describe_next())
+                return
+            partner, instruction = partner_of(self.playing[0]), self.playing[0].instruction
+        else:
+            partner = self._partner(partner_id)
         if partner is None:
             self._drop()
             await self.send({"type": "error", "message": "no such partner"})
             return
-        settings = self.settings
         self.session = await asyncio.to_thread(
-            PlaySession, partner, settings.seconds, settings.out_dir, self.player,
-            settings.instruction)
+            PlaySession, partner, settings.seconds, settings.out_dir, self.player, instruction)
         self.session.record.dropped_messages = self.dropped
         self.game = asyncio.create_task(self._play(self.session))
 
@@ -247,16 +298,24 @@ class Connection:
             finished = True
         finally:
             if not finished:  # (cancelled: the page went, or the server stops) saved at once
-                self._saved(session.save(False, ticker))
-        saved = self._saved(await asyncio.to_thread(session.save, True, ticker))
+                self._saved(session, session.save(False, ticker), False, ticker)
+        saved = await asyncio.to_thread(session.save, True, ticker)
+        await asyncio.to_thread(self._saved, session, saved, True, ticker)
         await self.send({"type": "over", "outcome": session.played(True, ticker)["outcome"],
                          "saved": saved.name if saved else None, "ticks": ticker.ticks,
                          "late_ticks": ticker.late, "tick_interval_ms": ticker.interval_ms()})
+        if self.progress is not None:
+            await self.send(self.progress.describe_next())
 
-    def _saved(self, path: Path | None) -> Path | None:
-        if path is not None:
-            self.settings.games_saved.append(path)
-        return path
+    def _saved(self, session: PlaySession, path: Path | None, finished: bool,
+               ticker: Ticker | None) -> None:
+        """Keep a saved game's path, and in a study its row in the record."""
+        if path is None:
+            return
+        self.settings.games_saved.append(path)
+        if self.progress is not None and self.playing is not None:
+            condition, game = self.playing
+            self.progress.saved(condition, game, path, session.played(finished, ticker))
 
     async def _ping(self) -> None:
         """A ping the page answers at once: its round trip is kept with the game."""

@@ -19,6 +19,7 @@ from pathlib import Path
 from anc_cli.atomic import unwritable
 from anc_cli.sim.baselines import BASELINES
 from anc_cli.store.format import ArtefactError, read_header
+from anc_cli.store.study import open_record, read_study
 from anc_cli.web.app import SETTINGS_ENV, ServeSettings, make_app, settings_to_json
 from anc_cli.web.session import Partner, partners_in
 
@@ -54,17 +55,24 @@ def fixed_partner(controller: Path | None, baseline: str | None) -> Partner | No
 
 
 def prepare(out_dir: Path, robots: Path | None, fixed: Partner | None, token: str | None,
-            host: str, seconds: float, instruction: str) -> ServeSettings:
-    """The server's settings, every input checked (ServeError or ArtefactError, one line)."""
+            host: str, seconds: float, instruction: str,
+            study_file: Path | None = None) -> ServeSettings:
+    """The server's settings, every input checked (ServeError or ArtefactError, one line).
+    With ``study_file``, its study (its games' length) and its record in ``out_dir``."""
     if (problem := unwritable(out_dir, folder=True)) is not None:
         raise ServeError(f"--out-dir {out_dir}: {problem}")
+    study = None if study_file is None else read_study(study_file)
     if robots is not None and not robots.is_dir():
         raise ServeError(f"--robots {robots}: not a folder")
     if token is None and not is_loopback(host):
         token = secrets.token_urlsafe(24)
     out_dir.mkdir(parents=True, exist_ok=True)
+    if study is not None:
+        open_record(out_dir, study)
+        seconds = study.seconds
     return ServeSettings(out_dir=out_dir, partners=partners_in(robots), fixed=fixed,
-                         seconds=seconds, instruction=instruction, token=token)
+                         seconds=seconds, instruction=instruction, token=token,
+                         robots=robots, study_file=study_file, study=study)
 
 
 def bound(host: str, port: int) -> socket.socket:

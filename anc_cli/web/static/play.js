@@ -20,6 +20,7 @@ let world = null;        // the game's fixed parts (box, sizes, exit height)
 let frames = [];         // every frame of the last game, for its replay
 let playing = false;
 let replayTimer = null;
+let inStudy = false;     // a study's page: the server says when the next game may start
 
 function connect() {
   const token = new URLSearchParams(location.search).get("token");
@@ -47,12 +48,15 @@ function receive(message) {
     case "frame": frames.push(message); return showFrame(message, true);
     case "ping": return send({ type: "pong", id: message.id });
     case "over": return over(message);
+    case "next": return next(message);
+    case "done": return done(message);
     case "error": return setState(statusBox.dataset.state, message.message);
   }
 }
 
 function hello(message) {
   document.getElementById("player").textContent = message.player;
+  inStudy = Boolean(message.study);
   partnerSelect.innerHTML = "";
   for (const partner of message.partners) {
     const option = document.createElement("option");
@@ -62,10 +66,31 @@ function hello(message) {
   }
   document.getElementById("partner-label").classList.toggle("hidden", message.fixed);
   const instruction = document.getElementById("instruction");
-  instruction.textContent = message.instruction;
-  instruction.classList.toggle("hidden", !message.instruction);
+  instruction.textContent = message.study ? message.study.intro : message.instruction;
+  instruction.classList.toggle("hidden", !instruction.textContent);
   startButton.disabled = false;
-  setState("idle", `Press “Start a game”: ${message.seconds} s beside the robot.`);
+  if (message.study) {
+    startButton.textContent = "I agree: begin";
+    setState("idle", `A study of ${message.study.conditions} parts, ${message.study.games_per_condition} games each, ${message.seconds} s a game.`);
+  } else {
+    setState("idle", `Press “Start a game”: ${message.seconds} s beside the robot.`);
+  }
+}
+
+function next(message) {
+  const instruction = document.getElementById("instruction");
+  instruction.textContent = `Next (game ${message.played + 1} of ${message.total}): ${message.instruction}`;
+  instruction.classList.remove("hidden");
+  startButton.textContent = "Start the next game";
+  startButton.disabled = false;
+}
+
+function done(message) {
+  startButton.disabled = true;
+  const instruction = document.getElementById("instruction");
+  instruction.textContent = `Thank you: the study is complete (${message.games} games).`;
+  instruction.classList.remove("hidden");
+  setState("done");
 }
 
 function countdown(seconds) {
@@ -81,7 +106,7 @@ function countdown(seconds) {
 function over(message) {
   playing = false;
   clearHeld();
-  startButton.disabled = false;
+  startButton.disabled = inStudy;  // (a study's next game: once the server has said which)
   statusBox.dataset.outcome = message.outcome || "undecided";
   statusBox.dataset.saved = message.saved || "";
   const words = message.outcome === "won" ? "You won together: the ball is out."
@@ -138,75 +163,7 @@ startButton.addEventListener("click", () => {
 });
 
 // ------------------------------------------------------------------------------ drawing
-const FLOOR_PX = 26;  // room under the floor for the labels
-
-function toCanvas(x, y) {
-  const [x0, x1, y0, y1] = world.box;
-  const scale = Math.min(canvas.width / (x1 - x0), (canvas.height - FLOOR_PX) / (y1 - y0));
-  const left = (canvas.width - (x1 - x0) * scale) / 2;
-  return [left + (x - x0) * scale, canvas.height - FLOOR_PX - (y - y0) * scale, scale];
-}
-
-const STRAIGHT = [110, 125, 112];  // u = 0.5, a joint held straight (grey-green)
-const BENDS = { left: [35, 90, 220], right: [215, 45, 35] };  // u -> 0 and u -> 1
-
-function muscleColour(u) {
-  // the bend's direction by hue, its size by how far from grey-green: the muscle command
-  const bend = Math.max(-1, Math.min(1, (u - 0.5) * 2));
-  const toward = bend < 0 ? BENDS.left : BENDS.right;
-  const mix = STRAIGHT.map((c, i) => Math.round(c + (toward[i] - c) * Math.abs(bend)));
-  return `rgb(${mix.join(",")})`;
-}
-
-function ends(poses, k) {
-  // segment k's axis ends from its pose (x, y, angle): vertical at angle 0
-  const [x, y, angle] = [poses[3 * k], poses[3 * k + 1], poses[3 * k + 2]];
-  const hx = -0.5 * world.segment_length * Math.sin(angle);
-  const hy = 0.5 * world.segment_length * Math.cos(angle);
-  return [[x - hx, y - hy], [x + hx, y + hy]];
-}
-
-function segments(poses) {
-  return Array.from({ length: poses.length / 3 }, (_, k) => ends(poses, k));
-}
-
-function segment(ends, width, colour) {
-  const [a, b] = ends;
-  const [ax, ay, scale] = toCanvas(a[0], a[1]);
-  const [bx, by] = toCanvas(b[0], b[1]);
-  ctx.strokeStyle = colour;
-  ctx.lineWidth = Math.max(2, width * scale);
-  ctx.lineCap = "round";
-  ctx.beginPath(); ctx.moveTo(ax, ay); ctx.lineTo(bx, by); ctx.stroke();
-}
-
-function draw(frame) {
-  ctx.clearRect(0, 0, canvas.width, canvas.height);
-  const [x0] = world.box;
-  const [, floorY] = toCanvas(x0, 0);
-  ctx.fillStyle = "#e9e4da"; ctx.fillRect(0, floorY, canvas.width, canvas.height - floorY);
-  ctx.strokeStyle = "#8c8577"; ctx.lineWidth = 2;
-  ctx.beginPath(); ctx.moveTo(0, floorY); ctx.lineTo(canvas.width, floorY); ctx.stroke();
-  const [, exitY] = toCanvas(x0, world.exit_height);
-  ctx.setLineDash([6, 6]); ctx.strokeStyle = "#1a7f37"; ctx.lineWidth = 1.5;
-  ctx.beginPath(); ctx.moveTo(0, exitY); ctx.lineTo(canvas.width, exitY); ctx.stroke();
-  ctx.setLineDash([]); ctx.fillStyle = "#1a7f37"; ctx.font = "13px system-ui";
-  ctx.textAlign = "right";
-  ctx.fillText("exit: the ball out above this line", canvas.width - 8, exitY - 6);
-  const wall = segments(frame.wall), robot = segments(frame.robot);
-  wall.forEach((axis) => segment(axis, world.segment_width, "#a39b8b"));
-  robot.forEach((axis, k) => segment(axis, world.segment_width, muscleColour(frame.u[k] ?? 0.5)));
-  ctx.fillStyle = "#59636e"; ctx.textAlign = "center"; ctx.font = "13px system-ui";
-  const [rx] = toCanvas(frame.robot[0], 0);
-  const [wx] = toCanvas(frame.wall[0], 0);
-  ctx.fillText("robot", rx, floorY + 16);
-  ctx.fillText("your wall", wx, floorY + 16);
-  ctx.textAlign = "left";
-  const [bx, by, scale] = toCanvas(frame.ball[0], frame.ball[1]);
-  ctx.fillStyle = "#7a4a21"; ctx.strokeStyle = "#3f2510"; ctx.lineWidth = 2;
-  ctx.beginPath(); ctx.arc(bx, by, world.ball_radius * scale, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
-}
-
+// (draw.js draws a frame: the page's canvas, ctx and world)
 function statusLine(frame) {
   const [low, high] = world.squeeze_range_cm;
   const word = frame.squeeze;
