@@ -16,23 +16,20 @@ EVOLVED_REPLAYS := $(ART)/replay-low.h5 $(ART)/replay-high.h5
 NOBALL_REPLAYS := $(ART)/replay-low-noball.h5 $(ART)/replay-high-noball.h5
 WORKERS ?= 2
 DRAWS ?= 12  # fresh noise draws each evolved robot is also played on (learnt, or lucky?)
-# the experiments' budgets, in mutants. The low run goes on past its first win, which is often
-# a lucky draw, and its winners become reliable ones. On the high trace the human wins every
-# game the robot does not spoil, so the runs compare winners: heights to 1 cm, and the parent
-# replayed beside each mutant, for a robot that rarely waves wins by luck a game in which it
-# did not wave at all (see README, "Where the experiments stand")
-BUDGET_low ?= --evaluations 800
-BUDGET_high ?= --evaluations 1500 --resolution 0.01 --compare mean
-# how both experiments score a won game: at the gap's exit, plus 2 cm per bend-second (mean
-# |u - 0.5| x s) it did not spend. Without a price, a wave that does not spoil the lift drifts,
-# and the robot on the busy trace waves as much as the other. And what they evolve: SPEC's 192
-# genes plus the 5-flop's ball weight, without which the share of ticks in state 3 is the
-# same for every robot (docs/experiments.md, "Where the experiments stand"). Drop --initiator-gene for
-# SPEC's chromosome
-CLIMBER ?= --win-height exit --effort-cost 0.02 --initiator-gene
-# the paper's budgets (section 8): 19,000 mutations (low trace), 5,000 accepted (high trace)
-PAPER_low := --evaluations 19000
-PAPER_high := --accepted 5000 --resolution 0.01 --compare mean  # make all's comparison
+# the experiments' runs are anc evolve's presets (anc evolve --help lists each with its
+# options): low and high are make all's experiments 2 and 1 (a win scored at the gap's exit
+# plus 2 cm per bend-second saved, the 5-flop's ball weight evolved: 193 genes; the high run
+# compares winners to 1 cm, the parent replayed beside each mutant), partners make all's
+# partner-pool robots, paper-low and paper-high the paper's budgets (make paper). Options in
+# EVOLVE_EXTRA go beside the preset and override it (EVOLVE_EXTRA="--children 4"); docs:
+# docs/experiments.md, "Where the experiments stand"
+PRESET_low ?= low
+PRESET_high ?= high
+EVOLVE_EXTRA ?=
+# the ablation of the sweeps: the paper's rules (no price on bending, the ball's centre as
+# h_f, SPEC's 192 genes), at make all's budgets
+PAPER_RULES_low := --evaluations 800
+PAPER_RULES_high := --evaluations 1500
 
 .PHONY: install test test-long all pipeline bench clean traces golden paper partners sweep sweep-partners compare lock
 
@@ -71,8 +68,8 @@ $(NETS): $(ART)/%.h5: | $(STAMP)
 # evolution checkpoints into $@.run (kept if interrupted: the next make resumes it), and the
 # result takes the real name only when the run is complete
 $(EVOLVED): $(ART)/evolved-%.h5: traces/%.h5 $(NETS)
-	$(ANC) evolve --trace $< --weights-dir $(ART) $(BUDGET_$*) $(CLIMBER) --seed $(SEED) \
-		--workers $(WORKERS) --resume --out $@.run
+	$(ANC) evolve --trace $< --weights-dir $(ART) --preset $(PRESET_$*) $(EVOLVE_EXTRA) \
+		--seed $(SEED) --workers $(WORKERS) --resume --out $@.run
 	mv $@.run $@
 
 $(EVOLVED_REPLAYS): $(ART)/replay-%.h5: $(ART)/evolved-%.h5
@@ -101,21 +98,17 @@ endef
 $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 
 # partner-pool robots: each mutant plays every training trace of its experiment, with the
-# touch gene and the latch, and the presence weight (the initiator gene) starting at 0, so the
-# wave starts on the touch of the release (README, "Partners"). `make all` makes both (about
-# 5 min each for 400 mutants on two cores, their mutants raced); `make partners` makes just them
-PARTNER_CONTROLLER ?= --touch-gene --latch-weight 1.0 --ball-weight 0
-# the touch gene's step widens while the climber stalls (a variable neighbourhood): it takes
-# the busy partners' robot across the valley to the robot that stands still (README, "Partners")
-PARTNER_SEARCH ?= --touch-patience 25
-PARTNER_BUDGET ?= --evaluations 400
+# touch gene and the latch, the presence weight (the initiator gene) starting at 0, so the
+# wave starts on the touch of the release, and the touch gene's step widening while the
+# climber stalls (README, "Partners"; anc evolve --preset partners). `make all` makes both
+# (about 5 min each for 400 mutants on two cores, their mutants raced); `make partners` makes
+# just them
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
 partners: $(PARTNER_RUNS) $(PARTNER_REPLAYS_low) $(PARTNER_REPLAYS_high)
 
 $(PARTNER_RUNS): $(ART)/evolved-%-partners.h5: $(NETS) $$(wildcard traces/$$*/train/*.h5)
-	$(ANC) evolve --trace traces/$*/train --weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) \
-		$(PARTNER_SEARCH) $(PARTNER_CONTROLLER) --seed $(SEED) --workers $(WORKERS) --resume \
-		--out $@.run
+	$(ANC) evolve --trace traces/$*/train --weights-dir $(ART) --preset partners \
+		$(EVOLVE_EXTRA) --seed $(SEED) --workers $(WORKERS) --resume --out $@.run
 	mv $@.run $@
 
 define partner_robot_rules
@@ -126,7 +119,7 @@ $(foreach t,low high,$(eval $(call partner_robot_rules,$(t))))
 
 # the paper's budgets: hours on two cores (each run resumes if interrupted)
 paper: install
-	$(MAKE) ART=$(ART)/paper BUDGET_low="$(PAPER_low)" BUDGET_high="$(PAPER_high)" \
+	$(MAKE) ART=$(ART)/paper PRESET_low=paper-low PRESET_high=paper-high \
 		$(foreach t,low high,$(ART)/paper/evolved-$(t).h5 $(ART)/paper/replay-$(t).h5 \
 		$(ART)/paper/replay-$(t)-noball.h5)
 	$(ANC) report $(ART)/paper --out $(ART)/paper/report
@@ -143,10 +136,10 @@ SWEEP_ON = $(if $(SCHEDULER),--scheduler $(SCHEDULER),--workers $(WORKERS))
 PAPER_RULES_high := --evaluations 1500
 sweep: install $(NETS)
 	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t).h5 \
-		--weights-dir $(ART) $(BUDGET_$(t)) $(CLIMBER) --held-out traces/$(t)/held-out \
+		--weights-dir $(ART) --preset $(t) --held-out traces/$(t)/held-out \
 		$(SWEEP_ON) --out-dir $(SWEEP)/climber/$(t) &&) true
 	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t).h5 \
-		--weights-dir $(ART) $(if $(PAPER_RULES_$(t)),$(PAPER_RULES_$(t)),$(BUDGET_$(t))) \
+		--weights-dir $(ART) $(PAPER_RULES_$(t)) \
 		--held-out traces/$(t)/held-out $(SWEEP_ON) --out-dir $(SWEEP)/paper-rules/$(t) &&) true
 	$(ANC) report $(SWEEP) --out $(SWEEP)/report
 
@@ -155,8 +148,7 @@ sweep: install $(NETS)
 # judged on the partners never met, and each robot by the 80 % bar)
 sweep-partners: install $(NETS)
 	$(foreach t,low high,$(ANC) sweep --seeds $(SWEEP_SEEDS) --trace traces/$(t)/train \
-		--weights-dir $(ART) $(PARTNER_BUDGET) $(CLIMBER) $(PARTNER_SEARCH) \
-		$(PARTNER_CONTROLLER) --held-out traces/$(t)/held-out $(SWEEP_ON) \
+		--weights-dir $(ART) --preset partners --held-out traces/$(t)/held-out $(SWEEP_ON) \
 		--out-dir $(SWEEP)/partners/$(t) &&) true
 	$(ANC) report $(SWEEP) --out $(SWEEP)/report
 
@@ -168,7 +160,7 @@ STRATEGY_hill-children-4 := --children 4
 STRATEGY_cma := --strategy cma
 compare: install $(NETS)
 	$(foreach s,hill hill-children-4 cma,$(ANC) sweep --seeds $(SWEEP_SEEDS) \
-		--trace traces/low.h5 --weights-dir $(ART) $(BUDGET_low) $(CLIMBER) $(STRATEGY_$(s)) \
+		--trace traces/low.h5 --weights-dir $(ART) --preset low $(STRATEGY_$(s)) \
 		--held-out traces/low/held-out $(SWEEP_ON) --out-dir $(SWEEP)/strategies/$(s) &&) true
 	$(ANC) report $(SWEEP)/strategies --out $(SWEEP)/strategies/report
 

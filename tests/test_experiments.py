@@ -31,10 +31,10 @@ from anc_cli.store.evolution import read_evolution
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
-LOW_BUDGET = StopRule(evaluations=800)  # make all's BUDGET_low
-HIGH_BUDGET = StopRule(evaluations=1500)  # make all's BUDGET_high, with HIGH_CLIMBER
-CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # make all's CLIMBER, both experiments
-# make all's BUDGET_high: heights to 1 cm, the parent replayed beside its mutants
+LOW_BUDGET = StopRule(evaluations=800)  # make all's (anc evolve --preset low)
+HIGH_BUDGET = StopRule(evaluations=1500)  # --preset high's, with HIGH_CLIMBER
+CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # both presets' scoring
+# --preset high: heights to 1 cm, the parent replayed beside its mutants
 HIGH_CLIMBER = EvolveConfig(resolution=0.01, compare="mean", **CLIMBER)
 LOW_CLIMBER = EvolveConfig(**CLIMBER)
 MAKE_ALL = ControllerConfig(initiator_gene=True)  # make all's --initiator-gene
@@ -144,7 +144,7 @@ def test_with_specs_192_genes_only_the_bending_differs(evolved):
     assert min(low_robot["wave_share"], high_robot["wave_share"]) > 0.9
 
 
-# make all's partner robots (PARTNER_CONTROLLER, PARTNER_SEARCH and PARTNER_BUDGET): 400
+# make all's partner robots (anc evolve --preset partners): 400
 # mutants against the 8 training partners, with the touch gene (its step widening after 25
 # mutants without a better score), the latch and the initiator gene from 0
 PARTNER_CLIMBER = EvolveConfig(touch_patience=25, **CLIMBER)

@@ -58,6 +58,7 @@ class AncGroup(TyperGroup):
 
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        _set_panels(self)
         code = self._run(args, prog_name or "anc", complete_var, extra)
         if standalone_mode:
             sys.exit(code)
@@ -180,6 +181,24 @@ def report_result(summary: dict[str, Any], as_json: bool, quiet: bool) -> None:
         typer.echo(json.dumps(summary, sort_keys=True))
     elif not quiet:
         render_summary(summary)
+
+
+HELP_PANELS: dict[str, dict[str, str]] = {}  # command -> flag -> its --help panel
+
+
+def in_panels(command: str, panels: dict[str, tuple[str, ...]]) -> None:
+    """Group ``command``'s options in ``--help`` panels, named by their flags (set on the
+    built command when the app runs: :meth:`AncGroup.main`)."""
+    HELP_PANELS[command] = {flag: panel for panel, flags in panels.items() for flag in flags}
+
+
+def _set_panels(group: TyperGroup) -> None:
+    for name, where in HELP_PANELS.items():
+        command = group.commands.get(name)
+        for param in getattr(command, "params", ()):
+            panel = next((where[flag] for flag in param.opts if flag in where), None)
+            if panel is not None:
+                param.rich_help_panel = panel
 
 
 def reflow_help() -> None:

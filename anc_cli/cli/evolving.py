@@ -19,6 +19,7 @@ from anc_cli.cli.app import (
     TlsKeyOption,
     app,
     cores_warning,
+    in_panels,
     report_result,
     warn,
     writable,
@@ -28,6 +29,7 @@ from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import GROWTH_CAP, StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import TlsFiles
+from anc_cli.evolve.presets import PRESETS, preset_help, with_preset
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import trace_set
 
@@ -143,6 +145,10 @@ def evolve(
                                          help="Continue the run stored in --out.")] = False,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
                                                       help="Checkpoint interval, s.")] = 5.0,
+    preset: Annotated[str | None, typer.Option(
+        "--preset", help=f"A named set of these options ({', '.join(PRESETS)}: the runs make "
+        "all and make paper make, listed above); an option given beside it overrides it.")]
+    = None,
     as_json: JsonOption = False,
     quiet: QuietOption = False,
 ) -> None:
@@ -157,13 +163,44 @@ def evolve(
     --seed, never on --workers or --scheduler. Without --resume an existing --out is replaced.
     """
     writable(out, "--out")
-    request = request_of(ctx.params)
+    request = request_of(preset_params(ctx))
     if request.scheduler is None:
         warn(cores_warning(request.workers))
     with evolve_progress(quiet, evaluations) as progress:
         summary = evolve_experiment(request, progress)
     warn(summary.get("warnings", []))
     report_result(dict(summary, out=str(out)), as_json, quiet)
+
+
+evolve.__doc__ += f"""
+    Presets (--preset NAME): {preset_help()}.
+    """
+
+PANELS = {  # anc evolve --help, in panels
+    "Inputs and output": ("--trace", "--out", "--weights-dir", "--resume",
+                          "--checkpoint-seconds", "--preset"),
+    "Budget": ("--accepted", "--evaluations", "--minutes", "--target"),
+    "Search": ("--children", "--compare", "--resolution", "--mutation-size",
+               "--w3-mutation-size", "--touch-mutation-size", "--touch-patience", "--strategy",
+               "--population", "--sigma0"),
+    "Scoring": ("--win-height", "--effort-cost", "--pool-score"),
+    "Controller extensions": ("--initiator-gene", "--ball-weight", "--touch-gene",
+                              "--latch-weight"),
+    "Compute": ("--workers", "--scheduler", "--tls-ca-file", "--tls-cert", "--tls-key"),
+}
+in_panels("evolve", PANELS)
+
+
+def preset_params(ctx: typer.Context, command: str = "anc evolve") -> dict[str, Any]:
+    """The parsed options with ``--preset``'s values for those not typed on the command line
+    (CliError, one line, for an unknown preset)."""
+    typed = {name for name in ctx.params
+             if getattr(ctx.get_parameter_source(name), "name", "") in ("COMMANDLINE",
+                                                                         "ENVIRONMENT")}
+    try:
+        return with_preset(ctx.params, typed, ctx.params.get("preset"))
+    except ValueError as err:
+        raise CliError(f"{command}: {err}") from None
 
 
 def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveRequest:
@@ -184,7 +221,8 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
                                     initiator_gene=p["initiator_gene"],
                                     touch_gene=p["touch_gene"],
                                     latch_weight=p["latch_weight"]),
-        stop=stop, resume=p["resume"], checkpoint_every_s=p["checkpoint_seconds"])
+        stop=stop, resume=p["resume"], checkpoint_every_s=p["checkpoint_seconds"],
+        preset=p.get("preset"))
 
 
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",

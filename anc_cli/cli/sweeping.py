@@ -23,11 +23,12 @@ from anc_cli.cli.app import (
     TlsKeyOption,
     app,
     cores_warning,
+    in_panels,
     report_result,
     warn,
     writable,
 )
-from anc_cli.cli.evolving import request_of
+from anc_cli.cli.evolving import preset_params, request_of
 from anc_cli.cli.render import render_sweep, sweep_progress
 from anc_cli.evolve.driver import TlsFiles
 from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
@@ -97,6 +98,10 @@ def sweep(
         render_sweep(summary)
 
 
+in_panels("sweep", {"Compute": ("--workers", "--scheduler", "--tls-ca-file", "--tls-cert",
+                                 "--tls-key")})
+
+
 def _evolve_params(ctx: typer.Context, out_dir: Path) -> dict[str, Any]:
     """The evolve options among the sweep's own, parsed by ``anc evolve``'s parser."""
     own = [arg for arg in ctx.args if arg.split("=")[0] in SWEEPS_OWN]
@@ -108,4 +113,4 @@ def _evolve_params(ctx: typer.Context, out_dir: Path) -> dict[str, Any]:
                                      parent=ctx.parent)
     except click.UsageError as err:
         raise CliError(f"anc sweep: {err.format_message()}") from None
-    return parsed.params
+    return preset_params(parsed, "anc sweep")

@@ -52,6 +52,7 @@ class EvolveRequest:
     checkpoint_every_s: float = 5.0
     scheduler: str | None = None  # a Dask scheduler's address or file: the games go there
     tls: TlsFiles = NO_TLS  # the client's certificates for a tls:// scheduler
+    preset: str | None = None  # the named option set it was asked with (recorded, not compared)
 
 
 Progress = Callable[[ClimbState, float], None]
@@ -140,7 +141,7 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
             write_evolution(request.out, state, initial, evolve=request.evolve,
                             controller=request.controller, world=trace.world, layout=layout,
                             seed=request.seed, inputs=inputs, elapsed_s=elapsed_s, done=done,
-                            summary=summary)
+                            summary=summary, preset=request.preset)
         except WriteError as err:
             raise err.noted(_kept(request.out) if kept else "no checkpoint of it was written") \
                 from None
@@ -232,6 +233,7 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "scheduler": request.scheduler,
         "children": request.evolve.children,
         "strategy": request.evolve.strategy,
+        "preset": request.preset,
         "stopped": reasons,
         "trace": str(request.traces[0]),
         "traces": [str(path) for path in request.traces],

@@ -81,8 +81,9 @@ class EvolutionRecord:
 def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndarray, *,
                     evolve: EvolveConfig, controller: ControllerConfig, world: WorldConfig,
                     layout: GeneLayout, seed: int, inputs: list[InputRef], elapsed_s: float,
-                    done: bool, summary: dict[str, Any]) -> Path:
-    """Write (atomically) the state of a run: a checkpoint, or with ``done`` its result."""
+                    done: bool, summary: dict[str, Any], preset: str | None = None) -> Path:
+    """Write (atomically) the state of a run: a checkpoint, or with ``done`` its result
+    (``preset``: the named option set the run was asked with, kept in its config)."""
     datasets = {
         "best": state.parent,
         "initial": initial,
@@ -100,7 +101,8 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
     if state.scores:  # (cma) every evaluation's score: what a resume tells the strategy again
         datasets["history/all_scores"] = np.array(state.scores, dtype=float)
     config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
-              "world": world.to_dict(), "layout": layout.to_dict()}
+              "world": world.to_dict(), "layout": layout.to_dict(),
+              **({"preset": preset} if preset else {})}
     meta = {"evaluations": state.evaluations, "accepted": state.accepted,
             "best_fitness": state.parent_fitness, "best_index": state.parent_index,
             "best_score": state.parent_score, "best_samples": state.parent_samples,

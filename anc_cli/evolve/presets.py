@@ -1,0 +1,65 @@
+"""Named option sets for ``anc evolve --preset`` and ``anc sweep --preset``: the runs ``make
+all`` and ``make paper`` make, so that a user need not copy a dozen options out of the Makefile.
+
+Each preset gives values to ``anc evolve`` options (by their Python names); an option given on
+the command line beside a preset overrides it. A run records its preset's name in its
+artefact's config (``config["preset"]``), and the options' values, as every run does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+# make all's scoring and extension, shared by its runs: a win scored at the gap's exit plus
+# 2 cm per bend-second saved, and the 5-flop's ball weight evolved (193 genes)
+CLIMBER = {"win_height": "exit", "effort_cost": 0.02, "initiator_gene": True}
+# the partner-pool robots' controller and search: the touch gene and the latch, the ball
+# weight from 0, and the touch step that widens while the climber stalls
+PARTNERS = {"touch_gene": True, "latch_weight": 1.0, "ball_weight": 0.0, "touch_patience": 25}
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    about: str
+    options: dict[str, Any]
+
+    def describe(self) -> str:
+        """The preset's options as they are typed (``--evaluations 800 --initiator-gene``)."""
+        words = []
+        for name, value in self.options.items():
+            flag = "--" + name.replace("_", "-")
+            words.append(flag if value is True else f"{flag} {value}")
+        return " ".join(words)
+
+
+PRESETS = {preset.name: preset for preset in (
+    Preset("low", "make all's experiment 2, on a passive human's trace (traces/low.h5)",
+           {"evaluations": 800, **CLIMBER}),
+    Preset("high", "make all's experiment 1, on a busy human's trace (traces/high.h5): "
+           "heights to 1 cm, the parent replayed beside each mutant",
+           {"evaluations": 1500, "resolution": 0.01, "compare": "mean", **CLIMBER}),
+    Preset("partners", "make all's partner-pool robots (traces/low/train, traces/high/train)",
+           {"evaluations": 400, **CLIMBER, **PARTNERS}),
+    Preset("paper-low", "make paper's experiment 2: the paper's 19,000 mutations",
+           {"evaluations": 19000, **CLIMBER}),
+    Preset("paper-high", "make paper's experiment 1: the paper's 5,000 accepted mutations",
+           {"accepted": 5000, "resolution": 0.01, "compare": "mean", **CLIMBER}),
+)}
+
+
+def preset_help() -> str:
+    """Every preset with its options, for ``--help``."""
+    return "; ".join(f"{p.name}: {p.about} ({p.describe()})" for p in PRESETS.values())
+
+
+def with_preset(params: dict[str, Any], given: set[str], name: str | None) -> dict[str, Any]:
+    """``params`` with preset ``name``'s values for the options not in ``given`` (those typed
+    on the command line). ValueError for an unknown name."""
+    if name is None:
+        return params
+    if name not in PRESETS:
+        raise ValueError(f"--preset must be one of {', '.join(PRESETS)}, got '{name}'")
+    chosen = PRESETS[name].options
+    return {**params, **{key: value for key, value in chosen.items() if key not in given}}
