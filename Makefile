@@ -31,7 +31,7 @@ EVOLVE_EXTRA ?=
 PAPER_RULES_low := --evaluations 800
 PAPER_RULES_high := --evaluations 1500
 
-.PHONY: install test test-long all pipeline bench clean traces golden paper partners sweep sweep-partners compare lock
+.PHONY: install test test-long all pipeline bench clean traces golden paper partners sweep sweep-partners compare lock docs
 
 # a command that fails (a bar not met) must not leave its target looking up to date
 .DELETE_ON_ERROR:
@@ -225,6 +225,11 @@ test: install
 
 test-long: install
 	ANC_LONG=1 $(BIN)/python -m pytest -q -m long
+
+# the documentation site from docs/ (mkdocs with the Material theme, the API reference from
+# the docstrings by mkdocstrings), offline, every warning an error -> site/index.html
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet
 
 bench: install
 	@for b in bench/*.py; do [ -e "$$b" ] || continue; echo "== $$b"; $(BIN)/python "$$b"; done

@@ -35,6 +35,7 @@ MAY_IMPORT = {
     "report": {"leaves", "brain", "store", "stages"},
     "envs": {"leaves", "sim", "store", "view", "stages"},
     "web": {"leaves", "sim", "brain", "evolve", "store", "view", "stages"},
+    "api": {"leaves", "sim", "brain", "evolve", "store", "stages", "report"},  # (a facade)
     "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report", "envs",
             "web"},
 }
@@ -140,7 +141,9 @@ def test_no_module_is_over_the_limit():
 
 def test_each_package_says_what_it_holds_and_may_import():
     for package in (p for p in MAY_IMPORT if p != "leaves"):
-        doc = ast.get_docstring(ast.parse((PACKAGE / package / "__init__.py").read_text()))
+        source = PACKAGE / package / "__init__.py"  # (a package, or a module: the facade)
+        source = source if source.exists() else PACKAGE / f"{package}.py"
+        doc = ast.get_docstring(ast.parse(source.read_text()))
         assert doc and "May import:" in doc, package
         said = doc.split("May import:", 1)[1].split("\n\n")[0]
         named = set(re.findall(r"anc_cli\.(\w+)", said)) - set(LEAVES)
