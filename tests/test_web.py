@@ -325,3 +325,27 @@ def test_the_replay_page_plays_the_games_and_trajectories_the_server_lists(runne
         assert drawn["ball"][-1] == [round(v, 4) for v in stored["ball/position"][-1]]
         for key in ("games:../../etc/passwd", "robots:%2e%2e%2fetc%2fpasswd", "junk"):
             assert client.get(f"/api/recordings/{key}").status_code == 404
+
+
+def test_sigkill_loses_no_finished_game(tmp_path):
+    import asyncio
+
+    import websockets
+
+    process, url = started_server(tmp_path, "--seconds", "2")
+    ws_url = url.replace("http://", "ws://") + "ws"
+
+    async def one_game() -> dict:
+        async with websockets.connect(ws_url, origin=url.rstrip("/")) as ws:
+            await ws.recv()
+            await ws.send(json.dumps({"type": "start", "partner": "baseline:wave"}))
+            while (message := json.loads(await ws.recv()))["type"] != "over":
+                pass
+            return message
+
+    over = asyncio.run(one_game())
+    process.kill()  # SIGKILL: no handler runs
+    process.wait(timeout=30)
+    saved = tmp_path / "games" / over["saved"]
+    assert read_artefact(saved).meta["played"]["finished"]  # on disk before it was shown
+    assert read_trace(saved).ticks == 120
