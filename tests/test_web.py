@@ -272,28 +272,37 @@ def test_a_server_on_every_address_refuses_a_request_without_its_token(tmp_path)
         process.wait(timeout=30)
 
 
-def test_sigterm_mid_game_saves_the_game_unfinished_and_stops_in_one_line(tmp_path):
+def served_game(url: str, partner: str, until, then=None) -> dict:
+    """Play on the server at ``url`` beside ``partner`` until a message satisfies
+    ``until``; ``then()`` is called there, and the rest read to the connection's end when it
+    is given. The message that satisfied ``until``."""
     import asyncio
 
     import websockets
 
-    process, url = started_server(tmp_path, "--seconds", "60")
-    ws_url = url.replace("http://", "ws://") + "ws"
-
-    async def play_a_while() -> None:
+    async def play() -> dict:
+        ws_url = url.replace("http://", "ws://") + "ws"
         async with websockets.connect(ws_url, origin=url.rstrip("/")) as ws:
             await ws.recv()
-            await ws.send(json.dumps({"type": "start", "partner": "baseline:straight"}))
-            while json.loads(await ws.recv()).get("tick", 0) < 20:
+            await ws.send(json.dumps({"type": "start", "partner": partner}))
+            while not until(message := json.loads(await ws.recv())):
                 pass
-            process.send_signal(signal.SIGTERM)
-            try:
-                while True:
-                    await ws.recv()
-            except websockets.ConnectionClosed:
-                pass
+            if then is not None:
+                then()
+                try:
+                    while True:
+                        await ws.recv()
+                except websockets.ConnectionClosed:
+                    pass
+            return message
 
-    asyncio.run(play_a_while())
+    return asyncio.run(play())
+
+
+def test_sigterm_mid_game_saves_the_game_unfinished_and_stops_in_one_line(tmp_path):
+    process, url = started_server(tmp_path, "--seconds", "60")
+    served_game(url, "baseline:straight", lambda m: m.get("tick", 0) >= 20,
+                lambda: process.send_signal(signal.SIGTERM))
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 143 and stderr.strip().endswith("terminated (SIGTERM)")
     games = sorted((tmp_path / "games").glob("*.h5"))
@@ -328,22 +337,8 @@ def test_the_replay_page_plays_the_games_and_trajectories_the_server_lists(runne
 
 
 def test_sigkill_loses_no_finished_game(tmp_path):
-    import asyncio
-
-    import websockets
-
     process, url = started_server(tmp_path, "--seconds", "2")
-    ws_url = url.replace("http://", "ws://") + "ws"
-
-    async def one_game() -> dict:
-        async with websockets.connect(ws_url, origin=url.rstrip("/")) as ws:
-            await ws.recv()
-            await ws.send(json.dumps({"type": "start", "partner": "baseline:wave"}))
-            while (message := json.loads(await ws.recv()))["type"] != "over":
-                pass
-            return message
-
-    over = asyncio.run(one_game())
+    over = served_game(url, "baseline:wave", lambda m: m["type"] == "over")
     process.kill()  # SIGKILL: no handler runs
     process.wait(timeout=30)
     saved = tmp_path / "games" / over["saved"]
