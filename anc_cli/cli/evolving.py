@@ -92,6 +92,20 @@ def evolve(
         "by --touch-mutation-size after every this many mutants without a better score (up "
         f"to {GROWTH_CAP} times), and is back to it once the score rises (0: a fixed step).")]
     = EvolveConfig.touch_patience,
+    restart_after: Annotated[int, typer.Option(
+        "--restart-after", min=0, help="A climb that has gone this many mutants without a "
+        "better score ends, and the next starts from the initial chromosome; the best climb's "
+        "parent (by its score) is the run's best (0: one climb).")]
+    = EvolveConfig.restart_after,
+    restart_unwon: Annotated[int, typer.Option(
+        "--restart-unwon", min=0, help="A climb whose parent has won none of its games after "
+        "this many mutants ends, and the next starts from the initial chromosome (0: never).")]
+    = EvolveConfig.restart_unwon,
+    climb_length: Annotated[int, typer.Option(
+        "--climb-length", min=0, help="A climb ends after this many mutants and the next "
+        "starts from the initial chromosome: --evaluations 400 --climb-length 200 is the best "
+        "of two climbs (0: one climb).")]
+    = EvolveConfig.climb_length,
     win_height: Annotated[str, typer.Option(
         "--win-height", help="A won game's h_f: ball (its centre at the win tick, SPEC) or "
         "exit (the gap's exit, the straight robot's top plus the radius: every win alike).")]
@@ -181,7 +195,8 @@ PANELS = {  # anc evolve --help, in panels
                           "--checkpoint-seconds", "--preset"),
     "Budget": ("--accepted", "--evaluations", "--minutes", "--target"),
     "Search": ("--children", "--compare", "--resolution", "--mutation-size",
-               "--w3-mutation-size", "--touch-mutation-size", "--touch-patience", "--strategy",
+               "--w3-mutation-size", "--touch-mutation-size", "--touch-patience",
+               "--restart-after", "--restart-unwon", "--climb-length", "--strategy",
                "--population", "--sigma0"),
     "Scoring": ("--win-height", "--effort-cost", "--pool-score"),
     "Controller extensions": ("--initiator-gene", "--ball-weight", "--touch-gene",
@@ -226,7 +241,8 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
 
 
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
-                  "touch_mutation_size", "touch_patience",
+                  "touch_mutation_size", "touch_patience", "restart_after",
+                  "restart_unwon", "climb_length",
                   "win_height", "effort_cost", "pool_score", "strategy", "population",
                   "sigma0")  # the EvolveConfig fields the options set
 

@@ -172,7 +172,7 @@ class EvolveProgress:
         spent = max(elapsed_s - self._began[0], 1e-9)
         rate = (state.evaluations - self._began[1]) / spent
         self._progress.update(self._task, completed=state.evaluations, accepted=state.accepted,
-                              best=state.parent_fitness, rate=rate)
+                              best=state.best().fitness, rate=rate)
 
 
 @contextmanager

@@ -13,7 +13,11 @@ had when accepted (``compare="stored"``, the paper's rule) or, with ``compare="m
 mean of it and of a replay of the parent in every generation since (same noise as the
 generation's mutants), so a parent that won by a lucky draw is found out. With
 ``touch_patience`` the touch gene's step widens while no mutant scores better (:func:`grown`),
-which depends on nothing but the history.
+which depends on nothing but the history. With ``restart_after``, ``restart_unwon`` or
+``climb_length`` the run is several climbs: a climb that has stalled that long, whose parent
+has won no game after that many mutants, or that has run that many, ends, and the next starts
+from the initial chromosome (random-restart hill climbing); the best is the best climb's
+parent by its score (:meth:`ClimbState.best`).
 
 Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
 from 1) draws its mutation from the stream (seed, "mutation", i) and its neuron noise from
@@ -33,6 +37,7 @@ import numpy as np
 
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.seeding import run_stream
+from anc_cli.sim.game import WON
 
 if TYPE_CHECKING:  # the climber reads results, it never plays a game: no physics imported
     from anc_cli.evolve.fitness import Evaluation
@@ -82,16 +87,24 @@ def step_of(widths: np.ndarray, grows: np.ndarray | None, cfg: EvolveConfig, ind
     return grown(widths, grows, cfg, index - rise - 1)
 
 
-def last_rises(evaluations: Sequence[int], scores: Sequence[float]) -> list[int]:
+def last_rises(evaluations: Sequence[int], scores: Sequence[float],
+               climbs: Sequence[int] | None = None) -> list[int]:
     """For each accepted chromosome (evaluation indices ``evaluations``, the initial one first,
     and their ``scores``), the evaluation at which the score last rose, up to it: an accepted
-    tie does not end a stall. The initial chromosome counts as a rise (index 0)."""
+    tie does not end a stall. The initial chromosome counts as a rise (index 0), and so does
+    the start of each climb (``climbs``: each entry's climb; its first entry's index is the
+    count of evaluations made before it)."""
     rises, rise = [], 0
     for k, index in enumerate(evaluations):
-        if k and scores[k] > scores[k - 1]:
+        if k and (scores[k] > scores[k - 1] or _starts_climb(climbs, k)):
             rise = index
         rises.append(rise)
     return rises
+
+
+def _starts_climb(climbs: Sequence[int] | None, k: int) -> bool:
+    """Whether history entry ``k`` is the start of a climb (the initial chromosome again)."""
+    return bool(climbs) and k > 0 and climbs[k] != climbs[k - 1]
 
 
 
@@ -119,6 +132,51 @@ class ClimbState:
     # each game's outcome and score (one game against one trace)
     scores: list[float] = field(default_factory=list)  # every evaluation's score, index 1 on
     # (kept by the strategies that resume by being told their history again: cma)
+    history_climb: list[int] = field(default_factory=list)  # each entry's climb (restarts);
+    # empty in a run of one climb
+    champion: np.ndarray | None = None  # the best parent of the climbs ended so far
+    champion_at: int = -1  # its entry in the history
+
+    @property
+    def climb(self) -> int:
+        """The climb under way (0 for the first, and in a run of one climb)."""
+        return self.history_climb[-1] if self.history_climb else 0
+
+    @property
+    def version(self) -> int:
+        """Which parent the run is at: it changes at every acceptance and every restart (the
+        look-ahead games of an older one are thrown away)."""
+        return len(self.history_evaluation) - 1
+
+    def best(self) -> Best:
+        """The run's result so far: the climb under way's parent, unless an ended climb's
+        scored more (a tie keeps the earlier)."""
+        here = len(self.history_evaluation) - 1
+        if self.champion is not None and \
+                self.history_score[self.champion_at] >= self.parent_score:
+            return Best(self.champion, self.champion_at, self.history_evaluation[
+                self.champion_at], self.history_fitness[self.champion_at],
+                self.history_score[self.champion_at], 1)
+        return Best(self.parent, here, self.parent_index, self.parent_fitness,
+                    self.parent_score, self.parent_samples)
+
+    def restart(self, initial: np.ndarray) -> None:
+        """End the climb under way (its parent kept if it is the best so far) and start the
+        next from ``initial``, which is evaluation 0: its entry copies the first."""
+        best = self.best()
+        if best.at != self.champion_at:
+            self.champion, self.champion_at = best.genes, best.at
+        if not self.history_climb:
+            self.history_climb = [0] * len(self.history_evaluation)
+        climb = self.climb + 1
+        self.history_evaluation.append(self.evaluations)  # where the climb starts
+        for column in (self.history_fitness, self.history_outcome, self.history_score,
+                       self.history_wave_activity, self.history_games):
+            column.append(column[0])
+        self.history_climb.append(climb)
+        self.parent, self.parent_index = initial.copy(), 0
+        self.parent_fitness, self.parent_score = self.history_fitness[0], self.history_score[0]
+        self.parent_samples = 1
 
     @classmethod
     def start(cls, initial: np.ndarray, first: Evaluation, cfg: EvolveConfig) -> ClimbState:
@@ -146,6 +204,21 @@ class ClimbState:
         self.history_wave_activity.append(evaluation.wave_activity)
         games = evaluation.games or (evaluation,)
         self.history_games.append([(g.outcome or "", g.score(cfg)) for g in games])
+        if self.history_climb:
+            self.history_climb.append(self.climb)
+
+
+@dataclass(frozen=True)
+class Best:
+    """A run's best chromosome: its genes, its entry in the history (``at``), its evaluation
+    index, fitness (m), the score it is ranked by, and the replays that score averages."""
+
+    genes: np.ndarray
+    at: int
+    index: int
+    fitness: float
+    score: float
+    samples: int
 
 
 @dataclass(frozen=True)
@@ -180,21 +253,25 @@ class HillClimber:
     lookahead = True  # a guess of the next generation holds while the parent is kept
 
     def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int,
-                 widths: np.ndarray, grows: np.ndarray | None = None) -> None:
+                 widths: np.ndarray, grows: np.ndarray | None = None,
+                 initial: np.ndarray | None = None) -> None:
         """``widths``: each gene's half-width (:meth:`EvolveConfig.widths`); ``grows``: the
-        genes whose step widens while the climber stalls (:meth:`EvolveConfig.grows`)."""
+        genes whose step widens while the climber stalls (:meth:`EvolveConfig.grows`);
+        ``initial``: where each climb starts (needed when the run restarts)."""
         if widths.shape != state.parent.shape:
             raise ValueError(f"mutation widths of shape {widths.shape} for a chromosome of "
                              f"shape {state.parent.shape}")
+        if cfg.restarts and initial is None:
+            raise ValueError("a run that restarts needs its initial chromosome")
         self.cfg, self.state, self.seed, self.widths = cfg, state, seed, widths
-        self.grows = grows
+        self.grows, self.initial = grows, initial
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
         """Generation ``ahead`` after the current one, from the current parent: its mutants,
         then ("mean") the parent itself with the same noise."""
-        cfg, parent, version = self.cfg, self.state.parent, self.state.accepted
+        cfg, parent, version = self.cfg, self.state.parent, self.state.version
         first = self.state.evaluations + 1 + ahead * cfg.children
-        rise = last_rises(self.state.history_evaluation, self.state.history_score)[-1]
+        rise = self._rise()
         batch = [Candidate(i, parent + mutation(step_of(self.widths, self.grows, cfg, i, rise),
                                                 cfg, self.seed, i),
                            noise_index(i, cfg), version=version)
@@ -217,26 +294,57 @@ class HillClimber:
         best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
         score = results[best].score(self.cfg)
-        if score < state.parent_score:
-            return False
-        state.accept(candidates[best], results[best], score, self.cfg)
-        return True
+        changed = score >= state.parent_score
+        if changed:
+            state.accept(candidates[best], results[best], score, self.cfg)
+        if self.cfg.restarts and self._climb_over():
+            assert self.initial is not None
+            state.restart(self.initial)
+            return True
+        return changed
+
+    def _rise(self) -> int:
+        """The evaluation at which the climb under way's score last rose (or it began)."""
+        state = self.state
+        return last_rises(state.history_evaluation, state.history_score,
+                          state.history_climb)[-1]
+
+    def _climb_over(self) -> bool:
+        """Whether the climb under way ends here: stalled ``restart_after`` mutants, its
+        parent still winning no game after ``restart_unwon``, or run ``climb_length`` (a
+        climb's length counts from the evaluations made before it)."""
+        cfg, state = self.cfg, self.state
+        began = state.history_evaluation[state.history_climb.index(state.climb)] \
+            if state.history_climb else 0
+        run = state.evaluations - began
+        stalled = cfg.restart_after and state.evaluations - self._rise() >= cfg.restart_after
+        unwon = cfg.restart_unwon and run >= cfg.restart_unwon and \
+            not any(outcome == WON for outcome, _ in state.history_games[-1])
+        return bool(stalled or unwon or (cfg.climb_length and run >= cfg.climb_length))
 
 
 def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveConfig,
                   seed: int, widths: np.ndarray, grows: np.ndarray | None = None,
-                  scores: Sequence[float] | None = None) -> np.ndarray:
+                  scores: Sequence[float] | None = None,
+                  climbs: Sequence[int] | None = None) -> np.ndarray:
     """The chromosome after the accepted mutations ``accepted_indices`` (in order), rebuilt
     exactly from the seed: the history needs no stored genes. With a growing step
     (``cfg.touch_patience``) each mutation's width depends on when the score last rose, so
-    ``scores`` (the history's, the initial chromosome's first) must be given."""
+    ``scores`` (the history's, the initial chromosome's first) must be given. In a run that
+    restarts, ``climbs`` (each entry's climb, the initial chromosome's first) marks the
+    entries that start a climb again from ``initial``."""
     if cfg.touch_patience and grows is not None and scores is None:
         raise ValueError("a run whose touch step grows is rebuilt from its scores too")
-    rises = (last_rises([0, *accepted_indices], scores) if scores is not None
-             else [0] * (len(accepted_indices) + 1))
+    entries = [0, *accepted_indices]
+    rises = (last_rises(entries, scores, climbs) if scores is not None
+             else [0] * len(entries))
     genes = initial.copy()
-    for k, index in enumerate(accepted_indices):  # rises[k]: its parent's last rise
-        genes = genes + mutation(step_of(widths, grows, cfg, index, rises[k]), cfg, seed, index)
+    for k, index in enumerate(accepted_indices, start=1):  # rises[k - 1]: its parent's
+        if _starts_climb(climbs, k):
+            genes = initial.copy()
+            continue
+        genes = genes + mutation(step_of(widths, grows, cfg, index, rises[k - 1]), cfg, seed,
+                                 index)
     return genes
 
 

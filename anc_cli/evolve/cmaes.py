@@ -98,7 +98,7 @@ class CMAStrategy:
             raise ValueError("cma cannot ask past a generation it has not been told")
         generation = self.state.evaluations // self.population
         self._asked = self._ask_generation(generation)
-        first, version = self.state.evaluations + 1, self.state.accepted
+        first, version = self.state.evaluations + 1, self.state.version
         return [Candidate(first + k, genes, first + k, version=version)
                 for k, genes in enumerate(self._asked)]
 

@@ -44,6 +44,11 @@ class EvolveConfig:
     # worst ("min") or the lower quartile ("q25")
     strategy: str = "hill"  # "hill": the paper's mutation-selection climber; "cma": CMA-ES
     # (pycma, anc_cli.evolve.cmaes)
+    restart_after: int = 0  # a climb that has gone this many mutants without a better score
+    # ends, and the next starts from the initial chromosome (0: never)
+    restart_unwon: int = 0  # a climb whose parent has won no game after this many mutants
+    # ends, and the next starts from the initial chromosome (0: never)
+    climb_length: int = 0  # a climb ends after this many mutants (0: one climb, the budget's)
     population: int = 0  # cma's population size (0: pycma's default, 4 + 3 ln(genes))
     sigma0: float = 0.1  # cma's initial step size, in the genes' units (weights)
 
@@ -76,6 +81,13 @@ class EvolveConfig:
             raise ValueError(f"touch_patience must be >= 0, got {self.touch_patience}")
         if self.strategy == "cma" and self.touch_patience:
             raise ValueError("cma adapts its own step size: it takes no --touch-patience")
+        if min(self.restart_after, self.restart_unwon, self.climb_length) < 0:
+            raise ValueError(f"restart_after, restart_unwon and climb_length must be >= 0, "
+                             f"got {self.restart_after}, {self.restart_unwon} and "
+                             f"{self.climb_length}")
+        if self.restarts and (self.strategy != "hill" or self.compare != "stored"):
+            raise ValueError("restarts rank the climbs by their parents' stored scores: they "
+                             "are for the hill climber with --compare stored")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         sizes = (self.mutation_size, self.w3_mutation_size, self.touch_mutation_size)
@@ -117,6 +129,11 @@ class EvolveConfig:
         gene's, shape (layout.size,), bool."""
         return np.concatenate([np.full(block.size, block.name == TOUCH and
                                        self.touch_patience > 0) for block in layout.blocks])
+
+    @property
+    def restarts(self) -> bool:
+        """Whether the run is several climbs, each from the initial chromosome."""
+        return bool(self.restart_after or self.restart_unwon or self.climb_length)
 
     @property
     def replays_parent(self) -> bool:

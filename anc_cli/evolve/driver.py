@@ -299,7 +299,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
         ahead = 1
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
     ceilings = race_ceilings(evaluator.problem, climber.cfg) if race else None
-    evaluator.supersede(climber.state.accepted)  # a resumed run starts at its own parent
+    evaluator.supersede(climber.state.version)  # a resumed run starts at its own parent
     try:
         while not (reasons := stop.reasons(climber.state, time.monotonic() - began,
                                            replays_parent)):
@@ -311,7 +311,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
             results = generation.results(bar)
             evaluator.skipped += generation.skipped
             if climber.tell(generation.candidates, results):
-                evaluator.supersede(climber.state.accepted)
+                evaluator.supersede(climber.state.version)
                 evaluator.discarded += len(flight)
                 _drop(flight)  # made from the old parent
             if on_generation is not None:

@@ -169,7 +169,8 @@ def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
             return CMAStrategy(cfg, state, request.seed, initial)
         except ValueError as err:
             raise ArtefactError(request.out, f"cannot be resumed: {err}") from None
-    return HillClimber(cfg, state, request.seed, cfg.widths(layout), cfg.grows(layout))
+    return HillClimber(cfg, state, request.seed, cfg.widths(layout), cfg.grows(layout),
+                       initial)
 
 
 @contextmanager
@@ -213,15 +214,16 @@ def _resumed_builds(record: EvolutionRecord) -> list[str]:
 
 def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reasons: list[str],
              rate: float) -> dict[str, Any]:
+    best = state.best()
     return {
-        "best_fitness": state.parent_fitness,
-        "best_score": state.parent_score,
-        "best_replays": state.parent_samples,
+        "best_fitness": best.fitness,
+        "best_score": best.score,
+        "best_replays": best.samples,
         "selection": request.evolve.selection,
         "compare": request.evolve.compare,
-        "best_index": state.parent_index,
-        "best_wave_activity": state.history_wave_activity[-1],
-        "won": state.history_outcome[-1] == WON,
+        "best_index": best.index,
+        "best_wave_activity": state.history_wave_activity[best.at],
+        "won": state.history_outcome[best.at] == WON,
         "initial_fitness": state.history_fitness[0],
         "initial_won": state.history_outcome[0] == WON,
         "evaluations": state.evaluations,
@@ -235,15 +237,23 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         "strategy": request.evolve.strategy,
         "preset": request.preset,
         "stopped": reasons,
+        **_climb_summary(state, best.at),
         "trace": str(request.traces[0]),
         "traces": [str(path) for path in request.traces],
         **_partner_summary(state),
     }
 
 
+def _climb_summary(state: ClimbState, best_at: int) -> dict[str, Any]:
+    """A run that restarted: how many climbs it began and which one the best is of."""
+    if not state.history_climb:
+        return {}
+    return {"climbs": state.climb + 1, "best_climb": state.history_climb[best_at]}
+
+
 def _partner_summary(state: ClimbState) -> dict[str, Any]:
     """The best's games against each partner: how many it won, and each one's outcome."""
-    games = state.history_games[-1]
+    games = state.history_games[state.best().at]
     return {"partners": len(games), "partner_wins": sum(o == WON for o, _ in games),
             "partner_outcomes": [o for o, _ in games]}
 

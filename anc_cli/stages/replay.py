@@ -224,7 +224,8 @@ def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None,
 def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, int, float]:
     state = record.state
     if accepted is None:
-        return state.parent, state.parent_index, state.parent_fitness
+        best = state.best()
+        return best.genes, best.index, best.fitness
     if record.evolve.strategy != "hill":
         raise ArtefactError(record.path, f"is a {record.evolve.strategy} run, which keeps its "
                                          f"best only: --accepted is for the hill climber's")
@@ -234,5 +235,9 @@ def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, 
     cfg, layout = record.evolve, record.layout
     genes = chromosome_at(record.initial, state.history_evaluation[1:accepted + 1], cfg,
                           record.seed, cfg.widths(layout), cfg.grows(layout),
-                          state.history_score[:accepted + 1])
-    return genes, state.history_evaluation[accepted], state.history_fitness[accepted]
+                          state.history_score[:accepted + 1],
+                          state.history_climb[:accepted + 1])
+    index = 0 if state.history_climb and accepted and \
+        state.history_climb[accepted] != state.history_climb[accepted - 1] else \
+        state.history_evaluation[accepted]  # a climb's start is the initial chromosome
+    return genes, index, state.history_fitness[accepted]

@@ -204,7 +204,7 @@ def finish_run(run: SweepRun, held_out: tuple[Path, ...], draws: int, report: Re
         if time.monotonic() - last[0] >= PROGRESS_EVERY_S:
             last[0] = time.monotonic()
             report(str(run.out), {"evaluations": state.evaluations,
-                                  "best_fitness": state.parent_fitness})
+                                  "best_fitness": state.best().fitness})
 
     summary = evolve_experiment(run.request, progress, client, cluster_workers)
     replay_evolved(run.out, draws=draws).write(run.replay)

@@ -8,7 +8,11 @@ selection compared (the rise, m, by default); ``history/outcome`` (A,) won, lost
 kept); ``history/game_outcome`` and ``history/game_score`` (A, P) each of its games against the
 run's P partners (the traces, in ``inputs`` order; made from the outcome and score in runs made
 before them, which had one partner);
-``genome/names`` (192,) each gene's name; with ``--strategy cma``, ``history/all_scores`` (E,)
+``genome/names`` (192,) each gene's name; in a run that restarts (``--restart-after``,
+``--climb-length``), ``best`` is the best climb's parent, ``parent`` (192,) the climb under
+way's, ``history/climb`` (A,) each entry's climb (the first entry of each is the initial
+chromosome again, its evaluation index the count made before it) and ``champion`` (192,) the
+best parent of the climbs ended, if any; with ``--strategy cma``, ``history/all_scores`` (E,)
 every evaluation's score, in index order. ``config`` holds the climber, controller and world
 configs and the gene layout (its blocks and their shapes: the one record of the chromosome's
 shape, read back from here, never rebuilt from defaults); ``meta`` the counts, the best's
@@ -44,10 +48,10 @@ EVOLUTION = register_kind(
         kind="evolution",
         schema=1,
         required=("best", "history/evaluation", "history/fitness"),
-        finite=("best",),
+        finite=("best", "parent", "champion"),
         same_length=(("history/evaluation", "history/fitness", "history/score",
                       "history/outcome", "history/wave_activity", "history/game_outcome",
-                      "history/game_score"),),
+                      "history/game_score", "history/climb"),),
     )
 )
 
@@ -84,8 +88,9 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
                     done: bool, summary: dict[str, Any], preset: str | None = None) -> Path:
     """Write (atomically) the state of a run: a checkpoint, or with ``done`` its result
     (``preset``: the named option set the run was asked with, kept in its config)."""
+    best = state.best()
     datasets = {
-        "best": state.parent,
+        "best": best.genes,
         "initial": initial,
         "history/evaluation": np.array(state.history_evaluation, dtype=np.int64),
         "history/fitness": np.array(state.history_fitness, dtype=float),
@@ -98,15 +103,23 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
                                        dtype=float),
         "genome/names": np.array(layout.names(), dtype=str),
     }
+    if state.history_climb:  # a run that restarted: what resumes the climb under way
+        datasets["parent"] = state.parent
+        datasets["history/climb"] = np.array(state.history_climb, dtype=np.int64)
+        if state.champion is not None:
+            datasets["champion"] = state.champion
     if state.scores:  # (cma) every evaluation's score: what a resume tells the strategy again
         datasets["history/all_scores"] = np.array(state.scores, dtype=float)
     config = {"evolve": evolve.to_dict(), "controller": controller.to_dict(),
               "world": world.to_dict(), "layout": layout.to_dict(),
               **({"preset": preset} if preset else {})}
     meta = {"evaluations": state.evaluations, "accepted": state.accepted,
-            "best_fitness": state.parent_fitness, "best_index": state.parent_index,
-            "best_score": state.parent_score, "best_samples": state.parent_samples,
+            "best_fitness": best.fitness, "best_index": best.index,
+            "best_score": best.score, "best_samples": best.samples,
             "elapsed_s": elapsed_s, "done": done}
+    if state.history_climb:
+        meta.update(parent_fitness=state.parent_fitness, parent_index=state.parent_index,
+                    parent_score=state.parent_score, champion_at=state.champion_at)
     return write_artefact(path, EVOLUTION.kind, datasets, config=config, seed=seed,
                           inputs=inputs, meta=meta, summary=summary)
 
@@ -143,6 +156,24 @@ def _history_games(artefact, outcomes: list[str], scores: list[float]
             for row_o, row_v in zip(outcome, score, strict=True)]
 
 
+def _read_climbs(artefact, state: ClimbState) -> None:
+    """A run that restarted: the climb under way's parent (``best`` may be an ended climb's),
+    each entry's climb and the best of the ended climbs."""
+    meta = artefact.meta
+    state.history_climb = [int(v) for v in artefact["history/climb"]]
+    state.parent = np.asarray(artefact["parent"], dtype=float)
+    state.parent_fitness = float(meta["parent_fitness"])
+    state.parent_index, state.parent_score = int(meta["parent_index"]), float(meta["parent_score"])
+    state.parent_samples = 1
+    state.champion_at = int(meta["champion_at"])
+    if "champion" in artefact:
+        state.champion = np.asarray(artefact["champion"], dtype=float)
+    if len(state.history_climb) != len(state.history_evaluation) or \
+            (state.champion is None) != (state.champion_at < 0) or \
+            state.champion_at >= len(state.history_evaluation):
+        raise ValueError("history/climb, champion and the history do not agree")
+
+
 def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
     """Read an evolution artefact; ArtefactError on any inconsistency."""
     artefact = read_artefact(path, EVOLUTION.kind)
@@ -170,6 +201,8 @@ def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
                                              state.history_score)
         if "history/all_scores" in artefact:
             state.scores = [float(v) for v in artefact["history/all_scores"]]
+        if "history/climb" in artefact:
+            _read_climbs(artefact, state)
         elapsed, done = float(meta["elapsed_s"]), bool(meta["done"])
         layout = GeneLayout.from_dict(artefact.config["layout"])
     except (KeyError, TypeError, ValueError) as err:
