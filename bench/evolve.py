@@ -19,6 +19,10 @@
   ``make all``'s scoring, from a parent that wins them (every W3 row favouring *right*), its
   mutants raced (a mutant that can no longer reach the bar plays no more games) and not, in
   turn, in-process: the same run either way;
+- ``racing within games``: the same against the one busy trace (``traces/high.h5``) with
+  ``make all``'s experiment 1 (``--preset high``: the parent replayed beside each mutant,
+  heights to 1 cm), from seed 0's initial chromosome: a mutant's game stops once its ceiling
+  is below the bar (``python bench/evolve.py racing`` measures only the two racing lines);
 - ``tick cost per joint (8/16/32 joints)``: a full tick (world and controller) of robots of 8,
   16 and 32 joints, divided by the joints;
 - the breakdown of one tick: physics, world writes (everything in ``World.step`` but the
@@ -28,6 +32,7 @@
 from __future__ import annotations
 
 import copy
+import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -143,6 +148,36 @@ def racing_side_by_side() -> tuple[float, float, int]:
         return time.perf_counter() - start
 
     best = side_by_side({"raced": lambda: seconds(True), "all": lambda: seconds(False)}, 3)
+    return EVALUATIONS / best["raced"], EVALUATIONS / best["all"], skipped[0]
+
+
+def racing_within_games_side_by_side() -> tuple[float, float, int]:
+    """Mutants per second of ``EVALUATIONS`` mutants of experiment 1's run (``--preset
+    high``, seed 0, its initial chromosome) on the busy trace alone, raced within their games
+    and not (in turn, best of 3 each, one worker), and the games the raced run stopped."""
+    from anc_cli.evolve.presets import PRESETS
+
+    options = PRESETS["high"].options
+    cfg = EvolveConfig(**{k: options[k] for k in ("resolution", "compare", "win_height",
+                                                  "effort_cost")})
+    p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden",
+                     ControllerConfig(initiator_gene=True), seed=0)[0]
+    genes = initial_of(p)
+    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
+    widths, skipped, ends = cfg.widths(layout_of(p)), [], {}
+
+    def seconds(race: bool) -> float:
+        start = time.perf_counter()
+        climber = HillClimber(cfg, copy.deepcopy(state), 0, widths)
+        with Evaluator(p, 1) as evaluator:
+            run(climber, evaluator, StopRule(evaluations=EVALUATIONS), race=race)
+        ends[race] = climber.state.history_evaluation
+        if race:
+            skipped.append(evaluator.skipped)
+        return time.perf_counter() - start
+
+    best = side_by_side({"raced": lambda: seconds(True), "all": lambda: seconds(False)}, 3)
+    assert ends[True] == ends[False], "racing changed the run"
     return EVALUATIONS / best["raced"], EVALUATIONS / best["all"], skipped[0]
 
 
@@ -281,7 +316,20 @@ def tick_cost(n_joints: int) -> float:
     return 1e6 * best_of(once)
 
 
+def print_racing() -> None:
+    raced, every, skipped = racing_side_by_side()
+    print(f"racing against 4 partners: {raced:.2f} mutants/s raced, {every:.2f} not "
+          f"(ratio {raced / every:.2f}; {skipped} of {4 * EVALUATIONS} games not played)")
+    raced, every, skipped = racing_within_games_side_by_side()
+    print(f"racing within games (one trace, --preset high): {raced:.2f} mutants/s raced, "
+          f"{every:.2f} not (ratio {raced / every:.2f}; {skipped} of {EVALUATIONS} mutants' "
+          f"games stopped)")
+
+
 def main() -> None:
+    if "racing" in sys.argv[1:]:
+        print_racing()
+        return
     p = problem()
     best, ticks = evaluation_against_physics(p)
     full, inside, bare = best["full"], best["inside"], best["bare"]
@@ -303,9 +351,7 @@ def main() -> None:
     one, two = workers_side_by_side(pair, EvolveConfig())
     print(f"workers 2/1 ratio (children 1, 2 traces): {two / one:.2f}   "
           f"({one:.2f} and {two:.2f} mutants/s)")
-    raced, every, skipped = racing_side_by_side()
-    print(f"racing against 4 partners: {raced:.2f} mutants/s raced, {every:.2f} not "
-          f"(ratio {raced / every:.2f}; {skipped} of {4 * EVALUATIONS} games not played)")
+    print_racing()
     costs = {n: tick_cost(n) for n in (8, 16, 32)}
     print("tick cost per joint (8/16/32 joints): "
           + " ".join(f"{costs[n] / n:.2f}" for n in (8, 16, 32)) + " us")

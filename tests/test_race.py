@@ -16,7 +16,8 @@ from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import Evaluator, run
 from anc_cli.evolve.fitness import Evaluation, evaluate, raced_out
-from anc_cli.evolve.race import Race, raceable, score_ceiling
+from anc_cli.evolve.race import Race, game_ceiling, raceable, score_ceiling
+from anc_cli.evolve.worker import GameWatch
 from anc_cli.sim.game import LOST, WON
 from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 from anc_cli.store.trace import read_trace, write_trace
@@ -165,3 +166,57 @@ def test_racing_is_taken_only_where_it_is_exact(problem):
     assert not raceable(problem, dataclasses.replace(RACED, strategy="cma", children=1))
     alone = dataclasses.replace(problem, traces=problem.traces[:1])
     assert not raceable(alone, RACED)
+
+
+# ------------------------------------------------------------- within a game (one partner)
+# a price on bending that, in games cut to 6.7 s, lifts a win's score above any game not won
+# (the 5 cm of slack), as make all's 0.02 does in its 20 s games
+ALONE_STORED = dataclasses.replace(RACED, children=2, effort_cost=0.2)
+# experiment 1's comparison: the parent replayed beside each mutant, heights to 1 cm
+ALONE_MEAN = dataclasses.replace(ALONE_STORED, children=1, compare="mean", resolution=0.01)
+
+
+@pytest.fixture(scope="module")
+def alone(problem):
+    """The first partner alone: a run against one trace."""
+    return dataclasses.replace(problem, traces=problem.traces[:1])
+
+
+def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alone):
+    """The watch's bending spent at a game's end is the game's own (wave activity times its
+    ticks after the release), and no game scores above the ceiling at any tick."""
+    ceiling = game_ceiling(alone, ALONE_MEAN)
+    genes = lifter(alone)
+    for index in range(1, 6):
+        mutant = genes + np.random.default_rng(index).normal(0, 0.5, genes.size)
+        ceilings: list[float] = []
+        watch = GameWatch(ceiling, lambda: None)
+
+        def seen(world, outputs, action, watch=watch, ceilings=ceilings):
+            watch(world, outputs, action)
+            ceilings.append(ceiling.at(watch.spent_s))
+
+        game = evaluate(alone, mutant, index, seen)
+        spent = game.wave_activity * (game.ticks - alone.trace.release_tick) * ceiling.dt
+        assert watch.spent_s == pytest.approx(spent, rel=1e-12, abs=1e-12)
+        assert game.score(ALONE_MEAN) <= min(ceilings)
+        if game.outcome == WON:
+            assert game.score(ALONE_MEAN) == pytest.approx(ceiling.at(spent), abs=1e-12)
+
+
+@pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN], ids=["stored", "mean"])
+def test_a_run_against_one_partner_is_raced_within_its_games_and_is_the_run(alone, cfg):
+    """Against one trace a mutant's game stops once its ceiling is below the bar (with the
+    parent replayed, once the replay has ended): the same run, serial and on two workers,
+    with games stopped."""
+    skipped: list[int] = []
+    plain = climb(alone, cfg, 1, race=False)
+    same_state(climb(alone, cfg, 1, race=True, skipped=skipped), plain)
+    assert skipped[0] > 0, "the test needs games stopped"
+    same_state(climb(alone, cfg, 2, race=True), plain)
+
+
+def test_the_race_within_a_game_is_taken_only_where_it_is_exact(alone, problem):
+    assert game_ceiling(alone, ALONE_MEAN) is not None
+    assert game_ceiling(problem, ALONE_MEAN) is None  # several partners: raced by games
+    assert game_ceiling(alone, dataclasses.replace(ALONE_MEAN, win_height="ball")) is None

@@ -40,10 +40,10 @@ from anc_cli.evolve.driver import (
     Running,
     TlsError,
     TlsFiles,
-    play_candidate,
 )
 from anc_cli.evolve.fitness import Evaluation, Problem
 from anc_cli.evolve.race import Race
+from anc_cli.evolve.worker import play_candidate
 
 CONNECT_TIMEOUT_S = 10.0  # for the scheduler to answer
 HANDSHAKE_TIMEOUT_S = 5.0  # for a TLS scheduler to take or refuse this client's certificate

@@ -6,17 +6,15 @@ flight as well (as if the parent were kept, :func:`depth` of them), so no worker
 slowest game of a generation; once a mutant is accepted, the generations in flight were made
 from the old parent and are thrown away, and the next ones are asked again. So the result does
 not depend on the number of workers. Against several partners each candidate's games are tasks
-of their own, pooled when the generation's results are asked for.
+of their own, pooled when the generation's results are asked for. Against one partner a
+mutant's game is raced within itself (:class:`anc_cli.evolve.race.GameCeiling`): a worker
+stops it once the bar the driver has posted for it is out of its reach.
 """
 
 from __future__ import annotations
 
-import ctypes
-import dataclasses
 import multiprocessing
 import os
-import signal
-import sys
 import time
 from collections import deque
 from collections.abc import Callable
@@ -25,8 +23,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from anc_cli.evolve.climber import Candidate, ClimbState, StopRule, Strategy
-from anc_cli.evolve.fitness import Evaluation, Problem, evaluate_game, pooled, raced_out
-from anc_cli.evolve.race import Race, race_ceilings
+from anc_cli.evolve.fitness import Evaluation, Problem, pooled, raced_out
+from anc_cli.evolve.race import GameCeiling, GameRace, Race, game_ceiling, race_ceilings
+from anc_cli.evolve.worker import (
+    CEILING_FIELDS,
+    RACED_RING,
+    Bars,
+    GameWatch,
+    RacedOutGame,
+    _evaluate_in_worker,
+    _init_worker,
+    play_candidate,
+    race_key,
+)
 
 
 class ClusterError(RuntimeError):
@@ -70,14 +79,24 @@ class Evaluator:
         self._pool: Executor | None = None
         self._version = None  # the parent the run is at, shared with the workers
         self._out = None  # the mutants raced out lately (race_key), shared with the workers
+        self._bars = None  # each mutant's bar once known (its key in _bar_keys), shared
         if self.workers > 1:
             context = multiprocessing.get_context()
             self._version = context.Value("q", 0, lock=False)
             self._out = context.Array("q", [-1] * RACED_RING, lock=False)
+            self._bars = Bars(context.Array("d", RACED_RING, lock=False),
+                              context.Array("q", [-1] * RACED_RING, lock=False),
+                              context.Array("d", CEILING_FIELDS, lock=False))
             self._pool = ProcessPoolExecutor(self.workers, mp_context=context,
                                              initializer=_init_worker,
                                              initargs=(problem, self._version, self._out,
-                                                       os.getpid()))
+                                                       self._bars, os.getpid()))
+
+    def race_within_games(self, ceiling: GameCeiling | None) -> None:
+        """Have the workers stop a mutant's game against the one partner once its posted bar
+        is above ``ceiling`` (None: play every game to its end)."""
+        if self._bars is not None:
+            self._bars.set_ceiling(ceiling)
 
     def supersede(self, version: int) -> None:
         """The run is at parent ``version`` now: games asked from an older one are abandoned
@@ -100,7 +119,8 @@ class Evaluator:
         partners = range(self.problem.partners)
         return Running(self.problem, candidates,
                        [self._pool.submit(_evaluate_in_worker, c, k)
-                        for c in candidates for k in partners], self.abandon)
+                        for c in candidates for k in partners], self.abandon,
+                       self._bars.post if self._bars is not None else None)
 
     def map(self, candidates: list[Candidate]) -> list[Evaluation]:
         """The evaluations of ``candidates``, in their order."""
@@ -124,20 +144,61 @@ class Running:
 
     def __init__(self, problem: Problem, candidates: list[Candidate],
                  futures: list[Future] | None,
-                 abandon: Callable[[Candidate], None] | None = None) -> None:
+                 abandon: Callable[[Candidate], None] | None = None,
+                 post: Callable[[Candidate, float], None] | None = None) -> None:
         self.problem, self.candidates, self.futures = problem, candidates, futures
         self.abandon = abandon  # tells the workers a candidate's games are not wanted
+        self.post = post  # tells the workers a mutant's bar (its game raced within itself)
         self.skipped = 0  # games not played to their end: their mutant was raced out
 
-    def results(self, race: Race | None = None) -> list[Evaluation]:
+    def post_bar(self, bar: float) -> None:
+        """Every mutant's bar is ``bar`` (a stored score, known before any game ends)."""
+        if self.post is not None:
+            for candidate in self.candidates:
+                if not candidate.parent:
+                    self.post(candidate, bar)
+
+    def results(self, race: Race | None = None,
+                game: GameRace | None = None) -> list[Evaluation]:
         """Every candidate's evaluation, in candidate order. With ``race``, a mutant's games
-        stop once it cannot reach the bar (:mod:`anc_cli.evolve.race`): it is raced out."""
+        stop once it cannot reach the bar (:mod:`anc_cli.evolve.race`): it is raced out;
+        with ``game`` (one partner), a mutant's game stops once its ceiling is below the bar,
+        which with the parent replayed is known once the replay has ended."""
         partners = self.problem.partners
         if self.futures is None:
-            return [self._play(c, race) for c in self.candidates]
+            return self._played(race, game)
+        if game is not None and self.post is not None:
+            self.post_bar(game.bar(self._replays()))
         games = self._games(race)
+        self.skipped += sum(g is not None and g.raced_out for g in games)
         return [self._pooled(games[start:start + partners])
                 for start in range(0, len(games), partners)]
+
+    def _replays(self) -> list[Evaluation]:
+        """(One partner, on workers) the generation's replays of its parent, waited for."""
+        replays = [f.result() for c, f in zip(self.candidates, self.futures, strict=True)
+                   if c.parent]
+        if any(r is None for r in replays):
+            raise RuntimeError("a replay still wanted was abandoned")  # a bug, never bad input
+        return replays
+
+    def _played(self, race: Race | None, game: GameRace | None) -> list[Evaluation]:
+        """In-process: the parent's replays first (they make the bar), then the mutants."""
+        if game is None:
+            return [self._play(c, race) for c in self.candidates]
+        replays = {k: self._play(c, None) for k, c in enumerate(self.candidates) if c.parent}
+        bar = game.bar(list(replays.values()))
+        return [replays[k] if k in replays else self._play_raced(c, game.ceiling, bar)
+                for k, c in enumerate(self.candidates)]
+
+    def _play_raced(self, candidate: Candidate, ceiling: GameCeiling, bar: float) -> Evaluation:
+        """In-process: a mutant's one game, stopped once ``bar`` is out of its reach."""
+        watch = GameWatch(ceiling, lambda: bar)
+        try:
+            return play_candidate(self.problem, candidate, 0, watch)
+        except RacedOutGame as out:
+            self.skipped += 1
+            return out.evaluation(candidate)
 
     def _play(self, candidate: Candidate, race: Race | None) -> Evaluation:
         """In-process: a candidate's games one partner after another, raced."""
@@ -203,80 +264,6 @@ class Running:
             future.cancel()
 
 
-CHECK_EVERY = 30  # ticks between a worker's looks at the run's parent (0.5 s of game time)
-RACED_RING = 256  # slots for the mutants raced out lately (more than are ever in flight)
-_WORKER_PROBLEM: Problem | None = None
-_WORKER_VERSION = None  # the run's parent version, shared with the driver
-_WORKER_OUT = None  # the mutants raced out lately, shared with the driver
-
-
-def race_key(candidate: Candidate) -> int:
-    """A mutant's key among those raced out: its parent's version and its index (a guess of
-    the next generation made from an older parent has the same index, not the same key)."""
-    return (candidate.version << 32) | candidate.index
-
-
-class Superseded(Exception):
-    """The game's parent was replaced: its result is not wanted."""
-
-
-def _init_worker(problem: Problem, version, out, parent: int) -> None:
-    """Keep the problem; leave Ctrl-C to the parent (which checkpoints and stops the pool);
-    die with the parent, however it dies."""
-    global _WORKER_PROBLEM, _WORKER_VERSION, _WORKER_OUT
-    _WORKER_PROBLEM, _WORKER_VERSION, _WORKER_OUT = problem, version, out
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    die_with(parent)
-
-
-PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent dies
-
-
-def die_with(parent: int, default_sigterm: bool = True) -> None:
-    """On Linux, have the kernel SIGKILL this worker when the process that started it dies:
-    a parent killed with SIGKILL (the OOM killer, a batch system's walltime) runs no clean-up,
-    and its workers would otherwise play on, orphaned, for ever. A parent that died before the
-    request leaves this worker re-parented already: it exits at once. Elsewhere nothing.
-    SIGTERM ends the worker at once (``default_sigterm``): the handler a forked worker inherits
-    (the CLI's, which stops a command as Ctrl-C does) is its parent's to run."""
-    if default_sigterm:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    if not sys.platform.startswith("linux"):
-        return
-    libc = ctypes.CDLL(None, use_errno=True)
-    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
-        return  # not permitted here: the worker lives as before
-    if os.getppid() != parent:
-        os._exit(1)
-
-
-def play_candidate(problem: Problem, candidate: Candidate, partner: int,
-                   on_tick=None) -> Evaluation:
-    """A candidate's game with ``partner``, under its noise, labelled with its own index."""
-    game = evaluate_game(problem, candidate.genes, candidate.noise, partner, on_tick)
-    return dataclasses.replace(game, index=candidate.index)
-
-
-def _evaluate_in_worker(candidate: Candidate, partner: int) -> Evaluation | None:
-    """The evaluation, or None if the run moved to another parent while it played (a
-    look-ahead game whose generation will never be told) or its mutant was raced out: the
-    watch reads, never changes, the game, so every game played to its end is the one the
-    serial run plays."""
-    assert _WORKER_PROBLEM is not None and _WORKER_VERSION is not None
-    version, out = _WORKER_VERSION, _WORKER_OUT
-    slot, key = candidate.index % RACED_RING, race_key(candidate)
-
-    def still_wanted(world, outputs, action) -> None:
-        if world.tick % CHECK_EVERY == 0 and (version.value != candidate.version
-                                              or out[slot] == key):
-            raise Superseded
-
-    try:
-        return play_candidate(_WORKER_PROBLEM, candidate, partner, still_wanted)
-    except Superseded:
-        return None
-
-
 Checkpoint = Callable[[ClimbState, float, bool], None]
 """Called as checkpoint(state, elapsed_s, done) between generations."""
 
@@ -299,16 +286,25 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
         ahead = 1
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
     ceilings = race_ceilings(evaluator.problem, climber.cfg) if race else None
+    ceiling = game_ceiling(evaluator.problem, climber.cfg) if race else None
+    within = getattr(evaluator, "race_within_games", None)  # (a cluster plays games whole)
+    if within is not None:
+        within(ceiling)
     evaluator.supersede(climber.state.version)  # a resumed run starts at its own parent
     try:
         while not (reasons := stop.reasons(climber.state, time.monotonic() - began,
                                            replays_parent)):
             while len(flight) < min(ahead, _generations_left(climber, stop)):
                 flight.append(evaluator.submit(climber.ask(len(flight))))
+                if ceiling is not None and not replays_parent:  # the bar is known now
+                    flight[-1].post_bar(climber.state.parent_score)
             generation = flight.popleft()
             bar = None if ceilings is None else \
                 Race(climber.state.parent_score, ceilings, climber.cfg)
-            results = generation.results(bar)
+            state = climber.state
+            game = None if ceiling is None else \
+                GameRace(ceiling, state.parent_score, state.parent_samples, climber.cfg)
+            results = generation.results(bar, game)
             evaluator.skipped += generation.skipped
             if climber.tell(generation.candidates, results):
                 evaluator.supersede(climber.state.version)

@@ -17,10 +17,18 @@ quartile's interpolation may be off by a few units in the last place, which
 certain: a won game scored at the gap's exit (``win_height="exit"``, a height no game still in
 play exceeds), against a parent's stored score (``compare="stored"``: with ``"mean"`` the bar
 moves with the parent's replay in the same generation).
+
+Against one partner there is one game a mutant, and the race is within it
+(:class:`GameCeiling`): a game in play can score at most the exit's rise plus the effort
+saving of bending no more from now on, and what it has bent since the release is spent. Once
+that is below the bar the game is stopped where it stands. The bar is the parent's stored
+score, known when the game starts, or (``compare="mean"``) the mean of the parent's replays
+with this generation's, known once that replay has ended (:class:`GameRace`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -76,3 +84,63 @@ class Race:
         best = [c if g is None else g.score(self.cfg)
                 for g, c in zip(games, self.ceilings, strict=True)]
         return pool_score(best, self.cfg.pool_score) < self.bar - MARGIN_M
+
+
+@dataclass(frozen=True)
+class GameCeiling:
+    """What a game in play against a run's one trace can still score, m. Won, it scores the
+    exit's rise to the resolution (``won``, the same for every win) and the effort saving of
+    bending no more from now on: ``effort_cost`` m a bend-second of the ``most_s`` the trace
+    allows, less those spent (mean |u - 0.5| each tick after the release, times ``dt`` s); not
+    won, at most the exit's rise with :data:`SLACK_M` and half a resolution step (``held``)."""
+
+    won: float
+    held: float
+    effort_cost: float
+    most_s: float
+    dt: float
+
+    def at(self, spent_s: float) -> float:
+        """The ceiling once ``spent_s`` bend-seconds have been spent (they only grow)."""
+        return max(self.won + self.effort_cost * (self.most_s - spent_s), self.held)
+
+    def lost(self, spent_s: float, bar: float) -> bool:
+        """Whether a game that has spent ``spent_s`` bend-seconds can no longer reach ``bar``."""
+        return self.at(spent_s) < bar - MARGIN_M
+
+
+def game_ceiling(problem: Problem, cfg: EvolveConfig) -> GameCeiling | None:
+    """The in-game ceiling of a run against one trace with wins at the exit (hill climber,
+    either compare); None where the race is not exact or not within a game."""
+    if problem.partners != 1 or cfg.strategy != "hill" or cfg.win_height != "exit":
+        return None
+    trace = problem.trace
+    exit_rise = exit_height(trace.world) - trace.ball_start[1]
+    won = exit_rise  # a win's height, rounded as Evaluation.score rounds it
+    if cfg.resolution > 0.0:
+        won = math.floor(exit_rise / cfg.resolution + 0.5) * cfg.resolution
+    dt = trace.world.control_dt
+    most_s = 0.0 if trace.release_tick is None else \
+        MAX_BEND * max(0, trace.ticks - trace.release_tick) * dt
+    return GameCeiling(won, exit_rise + SLACK_M + cfg.resolution / 2.0, cfg.effort_cost,
+                       most_s, dt)
+
+
+@dataclass(frozen=True)
+class GameRace:
+    """One generation's in-game race: the ceiling, and the parent's score and replays before
+    the generation (its bar is that score, or with the parent replayed the mean with the
+    generation's replays, as :meth:`anc_cli.evolve.climber.HillClimber.tell` makes it)."""
+
+    ceiling: GameCeiling
+    score: float
+    samples: int
+    cfg: EvolveConfig
+
+    def bar(self, replays: Sequence[Evaluation]) -> float:
+        """The score a mutant of this generation must reach, given its parent's replays."""
+        score, n = self.score, self.samples
+        for again in replays:  # the same arithmetic as tell's, in the same order
+            score = (n * score + again.score(self.cfg)) / (n + 1)
+            n += 1
+        return score

@@ -35,7 +35,8 @@ from typing import Any
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import ClimbState
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.driver import NO_TLS, TlsFiles, die_with
+from anc_cli.evolve.driver import NO_TLS, TlsFiles
+from anc_cli.evolve.worker import die_with
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import play_set, set_inputs, trace_set
 from anc_cli.stages.replay import replay_evolved

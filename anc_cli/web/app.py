@@ -80,7 +80,7 @@ def app_from_environment() -> Starlette:
     """The app of a worker process of ``anc serve --workers N`` (uvicorn's factory), from the
     settings its server put in :data:`SETTINGS_ENV`. The worker dies with the server, however
     the server dies (a game it finished is already saved)."""
-    from anc_cli.evolve.driver import die_with
+    from anc_cli.evolve.worker import die_with
 
     given = json.loads(os.environ[SETTINGS_ENV])
 
