@@ -219,9 +219,10 @@ lock:
 	$(PYTHON) scripts/lock.py .lock-venv/report.json constraints.txt > constraints.new
 	mv constraints.new constraints.txt && rm -rf .lock-venv
 
+# the tests on every core (pytest-xdist; a test that starts processes of its own still gets them)
 test: install
 	$(BIN)/ruff check anc_cli tests bench scripts
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
 test-long: install
 	ANC_LONG=1 $(BIN)/python -m pytest -q -m long
