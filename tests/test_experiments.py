@@ -24,6 +24,7 @@ from anc_cli.brain.controller import initiator_weight
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import StopRule
 from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.presets import PRESETS
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import play_set, trace_set
 from anc_cli.stages.replay import evolved_robot, fresh_figures, replay_evolved
@@ -31,13 +32,11 @@ from anc_cli.store.evolution import read_evolution
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
-LOW_BUDGET = StopRule(evaluations=800)  # make all's (anc evolve --preset low)
-HIGH_BUDGET = StopRule(evaluations=1500)  # --preset high's, with HIGH_CLIMBER
+# make all's runs: anc evolve --preset low (experiment 2) and --preset high (experiment 1:
+# heights to 1 cm, the parent replayed beside its mutants), the initiator gene evolved
+LOW_CLIMBER, MAKE_ALL, LOW_BUDGET = PRESETS["low"].configs()
+HIGH_CLIMBER, _, HIGH_BUDGET = PRESETS["high"].configs()
 CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # both presets' scoring
-# --preset high: heights to 1 cm, the parent replayed beside its mutants
-HIGH_CLIMBER = EvolveConfig(resolution=0.01, compare="mean", **CLIMBER)
-LOW_CLIMBER = EvolveConfig(**CLIMBER)
-MAKE_ALL = ControllerConfig(initiator_gene=True)  # make all's --initiator-gene
 # SPEC's 192 genes (the 5-flop's ball weight fixed), with the climber make all used before the
 # initiator gene: on both traces, mutants against the parent's stored score (the paper's rule)
 SPEC = ControllerConfig()
@@ -144,13 +143,10 @@ def test_with_specs_192_genes_only_the_bending_differs(evolved):
     assert min(low_robot["wave_share"], high_robot["wave_share"]) > 0.9
 
 
-# make all's partner robots (anc evolve --preset partners): 400
-# mutants against the 8 training partners, with the touch gene (its step widening after 25
-# mutants without a better score), the latch and the initiator gene from 0
-PARTNER_CLIMBER = EvolveConfig(touch_patience=25, **CLIMBER)
-PARTNER_CONTROLLER = ControllerConfig(initiator_gene=True, touch_gene=True, latch_weight=1.0,
-                                      ball_weight=0.0)
-PARTNER_BUDGET = StopRule(evaluations=400)
+# make all's partner robots (anc evolve --preset partners): 400 mutants against the 8
+# training partners, with the touch gene (its step widening after 25 mutants without a better
+# score), the latch and the initiator gene from 0
+PARTNER_CLIMBER, PARTNER_CONTROLLER, PARTNER_BUDGET = PRESETS["partners"].configs()
 HELD_OUT_DRAWS = 2  # make all's partner replays' --draws
 HELD_OUT_BAR = 0.8  # issue 17: at least this share of the held-out partners won
 

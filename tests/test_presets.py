@@ -4,6 +4,7 @@ overriding it."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -53,3 +54,13 @@ def test_an_unknown_preset_is_one_line(runner, short_trace, tmp_path, command):
                            "--out-dir", str(tmp_path / "s"), "--preset", "fast"])
     line = one_error_line(runner.invoke(app, args))
     assert f"anc {command}: --preset must be one of low, high, partners" in line
+
+
+def test_a_preset_makes_the_library_configs_of_its_options():
+    """Preset.configs(): each option is a field of the climber, the controller or the budget,
+    with the preset's value (the long tests run make all's presets through it)."""
+    for preset in PRESETS.values():
+        made = preset.configs()
+        for name, value in preset.options.items():
+            holders = [c for c in made if name in {f.name for f in dataclasses.fields(c)}]
+            assert len(holders) == 1 and getattr(holders[0], name) == value, (preset, name)

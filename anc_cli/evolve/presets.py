@@ -8,8 +8,13 @@ artefact's config (``config["preset"]``), and the options' values, as every run 
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
+
+from anc_cli.config import ControllerConfig
+from anc_cli.evolve.climber import StopRule
+from anc_cli.evolve.config import EvolveConfig
 
 # make all's scoring and extension, shared by its runs: a win scored at the gap's exit plus
 # 2 cm per bend-second saved, and the 5-flop's ball weight evolved (193 genes)
@@ -24,6 +29,16 @@ class Preset:
     name: str
     about: str
     options: dict[str, Any]
+
+    def configs(self) -> tuple[EvolveConfig, ControllerConfig, StopRule]:
+        """The climber, the controller and the budget the preset's options make (every other
+        setting its default): what ``anc evolve --preset NAME`` runs, for the library."""
+        def given(cls) -> dict[str, Any]:
+            names = {f.name for f in dataclasses.fields(cls)}
+            return {k: v for k, v in self.options.items() if k in names}
+
+        return EvolveConfig(**given(EvolveConfig)), ControllerConfig(**given(ControllerConfig)), \
+            StopRule(**given(StopRule))
 
     def describe(self) -> str:
         """The preset's options as they are typed (``--evaluations 800 --initiator-gene``)."""
