@@ -50,8 +50,9 @@ class Preset:
 
 
 PRESETS = {preset.name: preset for preset in (
-    Preset("low", "make all's experiment 2, on a passive human's trace (traces/low.h5)",
-           {"evaluations": 800, **CLIMBER}),
+    Preset("low", "make all's experiment 2, on a passive human's trace (traces/low.h5): a "
+           "climb that has not won after 200 mutants starts again",
+           {"evaluations": 800, "restart_unwon": 200, **CLIMBER}),
     Preset("high", "make all's experiment 1, on a busy human's trace (traces/high.h5): "
            "heights to 1 cm, the parent replayed beside each mutant",
            {"evaluations": 1500, "resolution": 0.01, "compare": "mean", **CLIMBER}),
