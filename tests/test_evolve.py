@@ -701,6 +701,16 @@ def test_the_touch_gene_takes_its_own_mutation_size(runner, short_trace, tmp_pat
     assert np.array_equal(rebuilt, record.state.parent)
 
 
+def every_entry_replays(runner, run: Path, entries: int) -> None:
+    """``anc replay RUN --accepted K`` for each of the history's ``entries``: each rebuilt
+    chromosome scores its stored fitness, exactly."""
+    for accepted in range(entries):
+        replayed = runner.invoke(app, ["replay", str(run), "--accepted", str(accepted),
+                                       "--json", "-q"])
+        summary = json.loads(replayed.stdout)
+        assert summary["fitness"] == summary["stored_fitness"], accepted
+
+
 def test_a_run_whose_touch_step_grows_resumes_on_two_workers_to_the_serial_run_and_replays(
         runner, short_trace, tmp_path):
     """--touch-patience through the command: two legs on two workers end where one serial
@@ -721,11 +731,7 @@ def test_a_run_whose_touch_step_grows_resumes_on_two_workers_to_the_serial_run_a
     history = record.state.history_evaluation
     gaps = np.diff(history)
     assert len(history) >= 3 and gaps.max() > 3, "the test needs mutants asked after a stall"
-    for accepted in range(len(history)):
-        replayed = runner.invoke(app, ["replay", str(serial), "--accepted", str(accepted),
-                                       "--json", "-q"])
-        summary = json.loads(replayed.stdout)
-        assert summary["fitness"] == summary["stored_fitness"], accepted
+    every_entry_replays(runner, serial, len(history))
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
                                                          "--evaluations", "2", "--strategy",
                                                          "cma", "--touch-patience", "3")))

@@ -13,7 +13,13 @@ from anc_cli.evolve.climber import ClimbState, HillClimber, chromosome_at, last_
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.sim.game import WON
 from anc_cli.store.evolution import read_evolution
-from tests.test_evolve import evolve_args, one_error_line, result, same_run
+from tests.test_evolve import (
+    every_entry_replays,
+    evolve_args,
+    one_error_line,
+    result,
+    same_run,
+)
 
 GENES = 6
 
@@ -126,11 +132,7 @@ def test_restarts_resume_on_two_workers_to_the_serial_run_and_replay(runner, sho
     assert summary["best_index"] == record.state.best().index
     best = json.loads(runner.invoke(app, ["replay", str(serial), "--json", "-q"]).stdout)
     assert best["fitness"] == best["stored_fitness"] == summary["best_fitness"]
-    for accepted in range(len(climbs)):
-        replayed = runner.invoke(app, ["replay", str(serial), "--accepted", str(accepted),
-                                       "--json", "-q"])
-        shown = json.loads(replayed.stdout)
-        assert shown["fitness"] == shown["stored_fitness"], accepted
+    every_entry_replays(runner, serial, len(climbs))
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
                                                          "--evaluations", "2", "--compare",
                                                          "mean", "--climb-length", "3")))
