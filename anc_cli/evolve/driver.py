@@ -79,7 +79,7 @@ class Evaluator:
         self._pool: Executor | None = None
         self._version = None  # the parent the run is at, shared with the workers
         self._out = None  # the mutants raced out lately (race_key), shared with the workers
-        self._bars = None  # each mutant's bar once known (its key in _bar_keys), shared
+        self._bars = None  # the in-game race: the ceiling and each mutant's bar, shared
         if self.workers > 1:
             context = multiprocessing.get_context()
             self._version = context.Value("q", 0, lock=False)
