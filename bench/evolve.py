@@ -134,21 +134,7 @@ def racing_side_by_side() -> tuple[float, float, int]:
     layout = layout_of(p)
     blocks = layout.unravel(initial_of(p))
     blocks["w3"] = np.tile([0.0, 0.0, 3.0], (p.trace.world.n_joints, 1))
-    genes = layout.ravel(blocks)
-    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
-    widths, skipped = cfg.widths(layout), []
-
-    def seconds(race: bool) -> float:
-        start = time.perf_counter()
-        with Evaluator(p, 1) as evaluator:
-            run(HillClimber(cfg, copy.deepcopy(state), 0, widths), evaluator,
-                StopRule(evaluations=EVALUATIONS), race=race)
-        if race:
-            skipped.append(evaluator.skipped)
-        return time.perf_counter() - start
-
-    best = side_by_side({"raced": lambda: seconds(True), "all": lambda: seconds(False)}, 3)
-    return EVALUATIONS / best["raced"], EVALUATIONS / best["all"], skipped[0]
+    return raced_and_not(p, cfg, layout.ravel(blocks))
 
 
 def racing_within_games_side_by_side() -> tuple[float, float, int]:
@@ -157,12 +143,16 @@ def racing_within_games_side_by_side() -> tuple[float, float, int]:
     and not (in turn, best of 3 each, one worker), and the games the raced run stopped."""
     from anc_cli.evolve.presets import PRESETS
 
-    options = PRESETS["high"].options
-    cfg = EvolveConfig(**{k: options[k] for k in ("resolution", "compare", "win_height",
-                                                  "effort_cost")})
-    p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden",
-                     ControllerConfig(initiator_gene=True), seed=0)[0]
-    genes = initial_of(p)
+    cfg, wiring, _ = PRESETS["high"].configs()
+    p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden", wiring,
+                     seed=0)[0]
+    return raced_and_not(p, cfg, initial_of(p))
+
+
+def raced_and_not(p: Problem, cfg: EvolveConfig, genes: np.ndarray) -> tuple[float, float, int]:
+    """Mutants per second of ``EVALUATIONS`` mutants of ``genes`` under ``cfg``, raced and
+    not (in turn, best of 3 each, one worker; the same run either way, checked), and the
+    games the raced run did not play to their end."""
     state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
     widths, skipped, ends = cfg.widths(layout_of(p)), [], {}
 

@@ -319,24 +319,32 @@ def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path, 
     assert read_evolution(tmp_path / "w1.h5").evolve.children == children
 
 
+def legs_and_serial(runner, trace: Path, tmp_path: Path, options: list[str], first: int,
+                    total: int) -> tuple[Path, Path, dict, dict]:
+    """A run of ``total`` evaluations made twice: in two legs on two workers (``first``, then
+    resumed) and in one leg on one worker; both files and the two commands' --json summaries
+    (the first leg's, the serial run's)."""
+    legs, serial = tmp_path / "legs.h5", tmp_path / "serial.h5"
+    summaries = []
+    for out, budget, more in ((legs, first, ["--workers", "2"]),
+                              (legs, total, ["--workers", "2", "--resume"]),
+                              (serial, total, ["--workers", "1"])):
+        result = runner.invoke(app, evolve_args(trace, out, "--evaluations", str(budget),
+                                                *options, *more))
+        assert result.exit_code == 0, result.output
+        summaries.append(json.loads(result.stdout))
+    return legs, serial, summaries[0], summaries[2]
+
+
 @pytest.mark.parametrize("children", [1, 2])
 def test_a_run_resumed_on_two_workers_equals_one_serial_run(runner, short_trace, tmp_path,
                                                             children):
     """Two legs with a pool (the second resumes a parent that is no longer the initial one:
     the workers must not take its games for guesses made from an older parent) end where one
     leg with one worker does; the run must have accepted mutants in both legs."""
-    legs = tmp_path / "legs.h5"
-    for budget, more in (("6", []), ("14", ["--resume"])):
-        result = runner.invoke(app, evolve_args(short_trace, legs, "--evaluations", budget,
-                                                "--seed", "0", "--children", str(children),
-                                                "--workers", "2", *more))
-        assert result.exit_code == 0, result.output
-        if not more:
-            assert json.loads(result.stdout)["accepted"] >= 1
-    serial = tmp_path / "serial.h5"
-    assert runner.invoke(app, evolve_args(short_trace, serial, "--evaluations", "14", "--seed",
-                                          "0", "--children", str(children), "--workers",
-                                          "1")).exit_code == 0
+    legs, serial, first, _ = legs_and_serial(runner, short_trace, tmp_path,
+                                             ["--seed", "0", "--children", str(children)], 6, 14)
+    assert first["accepted"] >= 1
     assert same_run(legs, serial)
     history = read_evolution(serial).state.history_evaluation
     assert any(index > 6 for index in history), "the test needs an acceptance in the 2nd leg"
@@ -717,14 +725,7 @@ def test_a_run_whose_touch_step_grows_resumes_on_two_workers_to_the_serial_run_a
     leg does (the stall is the history's, not the process's), the option is stored, and
     every accepted chromosome replays to its stored fitness (rebuilt with its grown steps)."""
     options = ["--seed", "1", "--touch-gene", "--touch-patience", "2"]
-    legs = tmp_path / "legs.h5"
-    for budget, more in (("12", []), ("30", ["--resume"])):
-        result = runner.invoke(app, evolve_args(short_trace, legs, "--evaluations", budget,
-                                                "--workers", "2", *options, *more))
-        assert result.exit_code == 0, result.output
-    serial = tmp_path / "serial.h5"
-    assert runner.invoke(app, evolve_args(short_trace, serial, "--evaluations", "30",
-                                          "--workers", "1", *options)).exit_code == 0
+    legs, serial, _, _ = legs_and_serial(runner, short_trace, tmp_path, options, 12, 30)
     assert same_run(legs, serial)
     record = read_evolution(serial)
     assert record.evolve.touch_patience == 2

@@ -16,6 +16,7 @@ from anc_cli.store.evolution import read_evolution
 from tests.test_evolve import (
     every_entry_replays,
     evolve_args,
+    legs_and_serial,
     one_error_line,
     result,
     same_run,
@@ -115,17 +116,8 @@ def test_restarts_resume_on_two_workers_to_the_serial_run_and_replay(runner, sho
     climb's parent is the artefact's best and replays to its stored fitness, and every
     entry (each climb's start among them) replays with --accepted."""
     options = ["--seed", "1", "--climb-length", "6", "--restart-after", "3"]
-    legs = tmp_path / "legs.h5"
-    for budget, more in (("8", []), ("20", ["--resume"])):
-        ran = runner.invoke(app, evolve_args(short_trace, legs, "--evaluations", budget,
-                                             "--workers", "2", *options, *more))
-        assert ran.exit_code == 0, ran.output
-    serial = tmp_path / "serial.h5"
-    ran = runner.invoke(app, evolve_args(short_trace, serial, "--evaluations", "20",
-                                         "--workers", "1", *options))
-    assert ran.exit_code == 0, ran.output
+    legs, serial, _, summary = legs_and_serial(runner, short_trace, tmp_path, options, 8, 20)
     assert same_run(legs, serial)
-    summary = json.loads(ran.stdout)
     record = read_evolution(serial)
     climbs = record.state.history_climb
     assert summary["climbs"] == climbs[-1] + 1 >= 3, "the test needs restarts"

@@ -96,13 +96,13 @@ def last_rises(evaluations: Sequence[int], scores: Sequence[float],
     count of evaluations made before it)."""
     rises, rise = [], 0
     for k, index in enumerate(evaluations):
-        if k and (scores[k] > scores[k - 1] or _starts_climb(climbs, k)):
+        if k and (scores[k] > scores[k - 1] or starts_climb(climbs, k)):
             rise = index
         rises.append(rise)
     return rises
 
 
-def _starts_climb(climbs: Sequence[int] | None, k: int) -> bool:
+def starts_climb(climbs: Sequence[int] | None, k: int) -> bool:
     """Whether history entry ``k`` is the start of a climb (the initial chromosome again)."""
     return bool(climbs) and k > 0 and climbs[k] != climbs[k - 1]
 
@@ -340,7 +340,7 @@ def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveC
              else [0] * len(entries))
     genes = initial.copy()
     for k, index in enumerate(accepted_indices, start=1):  # rises[k - 1]: its parent's
-        if _starts_climb(climbs, k):
+        if starts_climb(climbs, k):
             genes = initial.copy()
             continue
         genes = genes + mutation(step_of(widths, grows, cfg, index, rises[k - 1]), cfg, seed,

@@ -42,7 +42,7 @@ from anc_cli.evolve.driver import (
     TlsFiles,
 )
 from anc_cli.evolve.fitness import Evaluation, Problem
-from anc_cli.evolve.race import Race
+from anc_cli.evolve.race import GameCeiling, Race
 from anc_cli.evolve.worker import play_candidate
 
 CONNECT_TIMEOUT_S = 10.0  # for the scheduler to answer
@@ -216,6 +216,9 @@ class ClusterEvaluator:
 
     def supersede(self, version: int) -> None:
         """Nothing to tell the workers: the driver cancels the abandoned generations."""
+
+    def race_within_games(self, ceiling: GameCeiling | None) -> None:
+        """Nothing to tell the workers: a cluster plays every game to its end."""
 
     def submit(self, candidates: list[Candidate]) -> ClusterRunning:
         partners = range(self.problem.partners)

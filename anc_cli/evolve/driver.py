@@ -152,7 +152,7 @@ class Running:
         self.skipped = 0  # games not played to their end: their mutant was raced out
 
     def post_bar(self, bar: float) -> None:
-        """Every mutant's bar is ``bar`` (a stored score, known before any game ends)."""
+        """Tell the workers every mutant's bar is ``bar`` (in-process: nothing to tell)."""
         if self.post is not None:
             for candidate in self.candidates:
                 if not candidate.parent:
@@ -167,7 +167,7 @@ class Running:
         partners = self.problem.partners
         if self.futures is None:
             return self._played(race, game)
-        if game is not None and self.post is not None:
+        if game is not None and game.cfg.replays_parent:  # (stored: posted at submission)
             self.post_bar(game.bar(self._replays()))
         games = self._games(race)
         self.skipped += sum(g is not None and g.raced_out for g in games)
@@ -287,9 +287,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
     flight: deque[Running] = deque()  # generations 0, 1, ... after the current one, started
     ceilings = race_ceilings(evaluator.problem, climber.cfg) if race else None
     ceiling = game_ceiling(evaluator.problem, climber.cfg) if race else None
-    within = getattr(evaluator, "race_within_games", None)  # (a cluster plays games whole)
-    if within is not None:
-        within(ceiling)
+    evaluator.race_within_games(ceiling)
     evaluator.supersede(climber.state.version)  # a resumed run starts at its own parent
     try:
         while not (reasons := stop.reasons(climber.state, time.monotonic() - began,

@@ -108,11 +108,18 @@ class Evaluation:
         won = self.outcome == WON
         if won and cfg.win_height == "exit" and self.exit_rise is not None:
             height = self.exit_rise
-        if cfg.resolution > 0.0:
-            height = math.floor(height / cfg.resolution + 0.5) * cfg.resolution
+        height = to_resolution(height, cfg.resolution)
         if not won:
             return height
         return height + cfg.effort_cost * self.bending_saved_s
+
+
+def to_resolution(height: float, resolution: float) -> float:
+    """``height`` (m) to the nearest multiple of ``resolution`` (0: as it is), as selection
+    compares it."""
+    if resolution > 0.0:
+        return math.floor(height / resolution + 0.5) * resolution
+    return height
 
 
 def make_controller(problem: Problem, genes: np.ndarray, index: int,

@@ -28,12 +28,11 @@ with this generation's, known once that replay has ended (:class:`GameRace`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.fitness import MAX_BEND, Evaluation, Problem, pool_score
+from anc_cli.evolve.fitness import MAX_BEND, Evaluation, Problem, pool_score, to_resolution
 from anc_cli.sim.game import exit_height
 from anc_cli.sim.trace import Trace
 
@@ -48,11 +47,17 @@ def score_ceiling(trace: Trace, cfg: EvolveConfig) -> float:
     the exit's height above the release (a won game's height; no game in play has its ball
     higher, :data:`SLACK_M` allowed), half a ``resolution`` step for the rounding, and the
     effort saving of a win that did not bend at all from the release to the trace's end."""
-    rise = exit_height(trace.world) - trace.ball_start[1] + SLACK_M + cfg.resolution / 2.0
+    exit_rise, most_s = _exit_rise_and_most_bend(trace)
+    return exit_rise + SLACK_M + cfg.resolution / 2.0 + cfg.effort_cost * most_s
+
+
+def _exit_rise_and_most_bend(trace: Trace) -> tuple[float, float]:
+    """The gap's exit above the ball's start, m, and the bend-seconds the trace allows after
+    its release (``MAX_BEND`` all the time; 0 with no release)."""
+    exit_rise = exit_height(trace.world) - trace.ball_start[1]
     if trace.release_tick is None:
-        return rise
-    most_s = MAX_BEND * max(0, trace.ticks - trace.release_tick) * trace.world.control_dt
-    return rise + cfg.effort_cost * most_s
+        return exit_rise, 0.0
+    return exit_rise, MAX_BEND * max(0, trace.ticks - trace.release_tick) * trace.world.control_dt
 
 
 def raceable(problem: Problem, cfg: EvolveConfig) -> bool:
@@ -115,15 +120,10 @@ def game_ceiling(problem: Problem, cfg: EvolveConfig) -> GameCeiling | None:
     if problem.partners != 1 or cfg.strategy != "hill" or cfg.win_height != "exit":
         return None
     trace = problem.trace
-    exit_rise = exit_height(trace.world) - trace.ball_start[1]
-    won = exit_rise  # a win's height, rounded as Evaluation.score rounds it
-    if cfg.resolution > 0.0:
-        won = math.floor(exit_rise / cfg.resolution + 0.5) * cfg.resolution
-    dt = trace.world.control_dt
-    most_s = 0.0 if trace.release_tick is None else \
-        MAX_BEND * max(0, trace.ticks - trace.release_tick) * dt
-    return GameCeiling(won, exit_rise + SLACK_M + cfg.resolution / 2.0, cfg.effort_cost,
-                       most_s, dt)
+    exit_rise, most_s = _exit_rise_and_most_bend(trace)
+    return GameCeiling(to_resolution(exit_rise, cfg.resolution),  # every win's height
+                       exit_rise + SLACK_M + cfg.resolution / 2.0, cfg.effort_cost, most_s,
+                       trace.world.control_dt)
 
 
 @dataclass(frozen=True)

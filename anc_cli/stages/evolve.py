@@ -240,7 +240,7 @@ def _summary(state: ClimbState, request: EvolveRequest, elapsed_s: float, reason
         **_climb_summary(state, best.at),
         "trace": str(request.traces[0]),
         "traces": [str(path) for path in request.traces],
-        **_partner_summary(state),
+        **_partner_summary(state.history_games[best.at]),
     }
 
 
@@ -251,9 +251,9 @@ def _climb_summary(state: ClimbState, best_at: int) -> dict[str, Any]:
     return {"climbs": state.climb + 1, "best_climb": state.history_climb[best_at]}
 
 
-def _partner_summary(state: ClimbState) -> dict[str, Any]:
-    """The best's games against each partner: how many it won, and each one's outcome."""
-    games = state.history_games[state.best().at]
+def _partner_summary(games: list[tuple[str, float]]) -> dict[str, Any]:
+    """The best's games against each partner (outcome, score): how many it won, and each
+    one's outcome."""
     return {"partners": len(games), "partner_wins": sum(o == WON for o, _ in games),
             "partner_outcomes": [o for o, _ in games]}
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from anc_cli.brain.controller import Brain, NeuralController
-from anc_cli.evolve.climber import chromosome_at, noise_index
+from anc_cli.evolve.climber import chromosome_at, noise_index, starts_climb
 from anc_cli.evolve.fitness import (
     Evaluation,
     Problem,
@@ -237,7 +237,6 @@ def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, 
                           record.seed, cfg.widths(layout), cfg.grows(layout),
                           state.history_score[:accepted + 1],
                           state.history_climb[:accepted + 1])
-    index = 0 if state.history_climb and accepted and \
-        state.history_climb[accepted] != state.history_climb[accepted - 1] else \
-        state.history_evaluation[accepted]  # a climb's start is the initial chromosome
+    # a climb's start is the initial chromosome, evaluation 0
+    index = 0 if starts_climb(state.history_climb, accepted) else state.history_evaluation[accepted]
     return genes, index, state.history_fitness[accepted]
