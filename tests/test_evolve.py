@@ -284,6 +284,56 @@ def test_the_touch_step_widens_while_the_climber_stalls_and_is_back_once_the_sco
         EvolveConfig(strategy="cma", touch_patience=5)
 
 
+def test_the_w3_step_widens_with_its_own_patience_beside_the_touch_gene():
+    """--w3-patience: every W3 gene's step grows by its size after every that many mutants
+    without a better score, the touch gene's by its own patience, the wave genes keep theirs;
+    a climber with both rebuilds its history exactly from its scores."""
+    layout = GeneLayout.for_robot(initiator_gene=True, touch_gene=True)
+    cfg = EvolveConfig(w3_patience=3, touch_patience=5)
+    widths, grows = cfg.widths(layout), cfg.grows(layout)
+    w3 = np.array([name.startswith("w3[") for name in layout.names()])
+    touch = layout.names().index("flop5_touch[0,0]")
+    others = ~w3 & (np.arange(layout.size) != touch)
+    assert set(grows[w3]) == {3} and grows[touch] == 5 and not grows[others].any()
+    wide = grown(widths, grows, cfg, 7)  # 1 + 7 // 3 = 3 times W3's, 1 + 7 // 5 = 2 times
+    assert np.allclose(wide[w3], 3 * 0.5) and wide[touch] == pytest.approx(2 * 0.1)
+    assert np.array_equal(wide[others], widths[others])
+    assert np.allclose(grown(widths, grows, cfg, 1000)[w3], 8 * 0.5)  # the cap
+    assert cfg.widens and EvolveConfig(w3_patience=2).widens and not EvolveConfig().widens
+    initial = np.random.default_rng(0).normal(size=layout.size)
+    state = ClimbState.start(initial, result(0, 0.0), cfg)
+    climber = HillClimber(cfg, state, 6, widths, grows)
+    rng = np.random.default_rng(2)
+    for i in range(1, 40):
+        (candidate,) = climber.ask()
+        climber.tell([candidate], [result(i, rng.choice([-1.0, 0.0, 0.01 * i], p=[.8, .1, .1]))])
+    assert len(state.history_evaluation) > 3 and np.diff(state.history_evaluation).max() > 6
+    rebuilt = chromosome_at(initial, state.history_evaluation[1:], cfg, 6, widths, grows,
+                            state.history_score)
+    assert np.array_equal(rebuilt, state.parent)
+    assert not np.array_equal(chromosome_at(initial, state.history_evaluation[1:], cfg, 6,
+                                            widths), state.parent)
+    with pytest.raises(ValueError, match="w3_patience"):
+        EvolveConfig(w3_patience=-1)
+    with pytest.raises(ValueError, match="--w3-patience"):
+        EvolveConfig(strategy="cma", w3_patience=5)
+
+
+def test_an_effort_resolution_makes_wins_that_save_a_little_more_ties():
+    """--effort-resolution: a won game's effort gain is compared to it, so a mutant that
+    saves a tenth of a millimetre more ties its parent (and one saving a centimetre more
+    still beats it); without it the gain is as it is. Games not won are as before."""
+    fine, coarse = (EvolveConfig(win_height="exit", effort_cost=0.02, effort_resolution=r)
+                    for r in (0.0, 0.01))
+    parent, thrifty = won(0, 0.70, 2.500, wave=0.25), won(1, 0.70, 2.505, wave=0.24)
+    assert thrifty.score(fine) > parent.score(fine)
+    assert thrifty.score(coarse) == parent.score(coarse) == pytest.approx(0.75)
+    assert won(2, 0.70, 3.0).score(coarse) == pytest.approx(0.76)
+    assert result(3, 0.4321, 3.0).score(coarse) == 0.4321
+    with pytest.raises(ValueError, match="effort_resolution"):
+        EvolveConfig(effort_resolution=-0.01)
+
+
 def test_stop_rules():
     state = ClimbState(np.zeros(2), 0.5, 0, evaluations=10, accepted=3)
     assert StopRule(accepted=3).reasons(state, 0.0)
@@ -721,14 +771,15 @@ def every_entry_replays(runner, run: Path, entries: int) -> None:
 
 def test_a_run_whose_touch_step_grows_resumes_on_two_workers_to_the_serial_run_and_replays(
         runner, short_trace, tmp_path):
-    """--touch-patience through the command: two legs on two workers end where one serial
-    leg does (the stall is the history's, not the process's), the option is stored, and
-    every accepted chromosome replays to its stored fitness (rebuilt with its grown steps)."""
-    options = ["--seed", "1", "--touch-gene", "--touch-patience", "2"]
+    """--touch-patience (and --w3-patience) through the command: two legs on two workers end
+    where one serial leg does (the stall is the history's, not the process's), the options
+    are stored, and every accepted chromosome replays to its stored fitness (rebuilt with its
+    grown steps)."""
+    options = ["--seed", "1", "--touch-gene", "--touch-patience", "2", "--w3-patience", "3"]
     legs, serial, _, _ = legs_and_serial(runner, short_trace, tmp_path, options, 12, 30)
     assert same_run(legs, serial)
     record = read_evolution(serial)
-    assert record.evolve.touch_patience == 2
+    assert record.evolve.touch_patience == 2 and record.evolve.w3_patience == 3
     history = record.state.history_evaluation
     gaps = np.diff(history)
     assert len(history) >= 3 and gaps.max() > 3, "the test needs mutants asked after a stall"

@@ -190,6 +190,7 @@ def test_replay_on_a_set_gives_each_traces_outcome_and_the_win_rate(runner, two_
     assert [g["outcome"] for g in summary["games"]] == stored  # the run's own games, exactly
     table = runner.invoke(app, ["replay", "--baseline", "wave", "--trace", str(partners)])
     assert table.exit_code == 0 and "won" in table.output and "b-bot.h5" in table.output
+    assert f"in{partners}" in "".join(table.output.split())  # the folder, named once
     refused = runner.invoke(app, ["replay", str(two_partner_run), "--trace", str(partners),
                                   "--gif", "x.gif"])
     assert "against a set of traces" in one_error_line(refused)

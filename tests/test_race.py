@@ -137,6 +137,15 @@ def test_the_lower_quartile_races_too(problem):
     same_state(climb(problem, cfg, 1, race=True), climb(problem, cfg, 1, race=False))
 
 
+def test_an_effort_resolution_races_too(problem, unraced):
+    """(A saving rounded to --effort-resolution is raced by the same rule: every game stays
+    under its ceiling, and the raced run is the run.)"""
+    cfg = dataclasses.replace(RACED, effort_resolution=0.01)
+    for partner, played in unraced[1]:
+        assert played.score(cfg) <= score_ceiling(problem.traces[partner], cfg)
+    same_state(climb(problem, cfg, 1, race=True), climb(problem, cfg, 1, race=False))
+
+
 def game(score: float) -> Evaluation:
     """A won game whose score is ``score`` under RACED (no bending saved: the exit rise)."""
     return Evaluation(index=1, fitness=score, outcome=WON, ticks=1, rise=score,
@@ -174,6 +183,7 @@ def test_racing_is_taken_only_where_it_is_exact(problem):
 ALONE_STORED = dataclasses.replace(RACED, children=2, effort_cost=0.2)
 # experiment 1's comparison: the parent replayed beside each mutant, heights to 1 cm
 ALONE_MEAN = dataclasses.replace(ALONE_STORED, children=1, compare="mean", resolution=0.01)
+COARSE = dataclasses.replace(ALONE_MEAN, effort_resolution=0.01)  # the saving to 1 cm too
 
 
 @pytest.fixture(scope="module")
@@ -202,6 +212,7 @@ def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alo
         assert game.score(ALONE_MEAN) <= min(ceilings)
         if game.outcome == WON:
             assert game.score(ALONE_MEAN) == pytest.approx(ceiling.at(spent), abs=1e-12)
+        assert game.score(COARSE) <= game_ceiling(alone, COARSE).at(spent)  # rounded saving
 
 
 @pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN], ids=["stored", "mean"])

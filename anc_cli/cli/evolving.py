@@ -92,6 +92,11 @@ def evolve(
         "by --touch-mutation-size after every this many mutants without a better score (up "
         f"to {GROWTH_CAP} times), and is back to it once the score rises (0: a fixed step).")]
     = EvolveConfig.touch_patience,
+    w3_patience: Annotated[int, typer.Option(
+        "--w3-patience", min=0, help="The W3 genes' step grows by --w3-mutation-size after "
+        f"every this many mutants without a better score (up to {GROWTH_CAP} times), and is "
+        "back to it once the score rises (0: a fixed step).")]
+    = EvolveConfig.w3_patience,
     restart_after: Annotated[int, typer.Option(
         "--restart-after", min=0, help="A climb that has gone this many mutants without a "
         "better score ends, and the next starts from the initial chromosome; the best climb's "
@@ -115,6 +120,10 @@ def evolve(
         "(mean |u - 0.5| x s, of 0.5 over the trace): wins that bend less or sooner rank "
         "higher (0: the paper's fitness).")]
     = EvolveConfig.effort_cost,
+    effort_resolution: Annotated[float, typer.Option(
+        "--effort-resolution", min=0.0, help="A win's effort gain (--effort-cost times the "
+        "bend-seconds saved) is compared to this, m (0: as it is).")]
+    = EvolveConfig.effort_resolution,
     pool_score: Annotated[str, typer.Option(
         "--pool-score", help="Against several traces, a mutant's score: the mean of its "
         "games' scores, the worst (min) or the lower quartile (q25).")]
@@ -240,11 +249,11 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
         preset=p.get("preset"))
 
 
+# the EvolveConfig fields the options set
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
-                  "touch_mutation_size", "touch_patience", "restart_after",
-                  "restart_unwon", "climb_length",
-                  "win_height", "effort_cost", "pool_score", "strategy", "population",
-                  "sigma0")  # the EvolveConfig fields the options set
+                  "touch_mutation_size", "touch_patience", "w3_patience", "restart_after",
+                  "restart_unwon", "climb_length", "win_height", "effort_cost",
+                  "effort_resolution", "pool_score", "strategy", "population", "sigma0")
 
 
 def _evolve_config(command: str, **settings: Any) -> EvolveConfig:

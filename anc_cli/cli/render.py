@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 from rich.console import Console
@@ -58,8 +59,12 @@ def render_summary(summary: dict[str, Any]) -> None:
 
 
 def render_partners(summary: dict[str, Any]) -> None:
-    """A robot against a set of traces: one row per trace, then the wins and win rates."""
-    table = Table(title=f"{summary['controller']} against {summary['traces']} traces",
+    """A robot against a set of traces: one row per trace, then the wins and win rates. The
+    traces of one folder go by their file names, the folder in the title (a long path folded
+    across a narrow table would split the names)."""
+    folders = {str(Path(game["trace"]).parent) for game in summary["games"]}
+    where = f" in {folders.pop()}" if len(folders) == 1 else ""
+    table = Table(title=f"{summary['controller']} against {summary['traces']} traces{where}",
                   title_justify="left")
     fresh = "fresh_draws" in summary
     for column in ("trace", "release tick", "outcome", "rise, m", "wave activity",
@@ -67,7 +72,8 @@ def render_partners(summary: dict[str, Any]) -> None:
         table.add_column(column, overflow="fold")
     for game in summary["games"]:
         colour = {"won": "green", "lost": "red"}.get(game["outcome"], "yellow")
-        table.add_row(game["trace"], cell(game["release_tick"]),
+        table.add_row(Path(game["trace"]).name if where else game["trace"],
+                      cell(game["release_tick"]),
                       f"[{colour}]{game['outcome'] or 'held'}[/]", f"{game['rise_m']:.3f}",
                       f"{game['wave_activity']:.3f}",
                       *((f"{game['fresh_wins']}/{summary['fresh_draws']}",) if fresh else ()))

@@ -12,11 +12,12 @@ Scores can be compared to a resolution (``resolution``, m). The parent's score i
 had when accepted (``compare="stored"``, the paper's rule) or, with ``compare="mean"``, the
 mean of it and of a replay of the parent in every generation since (same noise as the
 generation's mutants), so a parent that won by a lucky draw is found out. With
-``touch_patience`` the touch gene's step widens while no mutant scores better (:func:`grown`),
-which depends on nothing but the history. With ``restart_after``, ``restart_unwon`` or
-``climb_length`` the run is several climbs: a climb that has stalled that long, whose parent
-has won no game after that many mutants, or that has run that many, ends, and the next starts
-from the initial chromosome (random-restart hill climbing); the best is the best climb's
+``touch_patience`` (``w3_patience``) the touch gene's (W3's) step widens while no mutant
+scores better (:func:`grown`), which depends on nothing but the history. With
+``restart_after``, ``restart_unwon`` or ``climb_length`` the run is several climbs: a climb
+that has stalled that long, whose parent has won no game after that many mutants, or that has
+run that many, ends, and the next starts from the initial chromosome (random-restart hill
+climbing); the best is the best climb's
 parent by its score (:meth:`ClimbState.best`).
 
 Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
@@ -66,18 +67,23 @@ GROWTH_CAP = 8  # the most a growing step is multiplied by: 8 x 0.1 spans, from 
 def grown(widths: np.ndarray, grows: np.ndarray | None, cfg: EvolveConfig,
           stalled: int) -> np.ndarray:
     """The half-widths of a mutant asked after ``stalled`` mutants without a better score:
-    the genes ``grows`` marks take their step times 1 + stalled // ``cfg.touch_patience``
-    (at most :data:`GROWTH_CAP`), the others their own (shape of ``widths``).
+    each gene with a patience p in ``grows`` (:meth:`EvolveConfig.grows`) takes its step
+    times 1 + stalled // p (at most :data:`GROWTH_CAP`), the others their own (shape of
+    ``widths``).
 
     A variable neighbourhood, as in variable neighbourhood search: the step widens while the
     near mutants fail and is back to its size once one scores better. Beside busy partners
     the robot that stands still lies some 0.25 above the touch gene's start, across a
-    valley that steps of 0.1 never cross (README, "Partners"); a climber still climbing
-    never widens. The uniform draws are the same as at the base step, only scaled."""
-    if not cfg.touch_patience or grows is None:
+    valley that steps of 0.1 never cross (README, "Partners"). Beside passive partners a
+    lift stops short where one W3 row near the top commands *stop* or *left*: its *right*
+    weight must rise by 0.6 to 1.5 at once, more than one step of 0.5 moves it, and the
+    steps on the way change no game (docs/partners.md, "The plateau, and the price fitted
+    to eight"). A climber still climbing never widens. The uniform draws are the same as
+    at the base step, only scaled."""
+    if grows is None or not cfg.widens:
         return widths
-    factor = min(1 + stalled // cfg.touch_patience, GROWTH_CAP)
-    return np.where(grows, widths * factor, widths)
+    factor = np.minimum(1 + stalled // np.maximum(grows, 1), GROWTH_CAP)
+    return np.where(grows > 0, widths * factor, widths)
 
 
 def step_of(widths: np.ndarray, grows: np.ndarray | None, cfg: EvolveConfig, index: int,
@@ -329,12 +335,13 @@ def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveC
                   climbs: Sequence[int] | None = None) -> np.ndarray:
     """The chromosome after the accepted mutations ``accepted_indices`` (in order), rebuilt
     exactly from the seed: the history needs no stored genes. With a growing step
-    (``cfg.touch_patience``) each mutation's width depends on when the score last rose, so
-    ``scores`` (the history's, the initial chromosome's first) must be given. In a run that
-    restarts, ``climbs`` (each entry's climb, the initial chromosome's first) marks the
-    entries that start a climb again from ``initial``."""
-    if cfg.touch_patience and grows is not None and scores is None:
-        raise ValueError("a run whose touch step grows is rebuilt from its scores too")
+    (``cfg.touch_patience``, ``cfg.w3_patience``) each mutation's width depends on when the
+    score last rose, so ``scores`` (the history's, the initial chromosome's first) must be
+    given. In a run that restarts, ``climbs`` (each entry's climb, the initial chromosome's
+    first) marks the entries that start a climb again from ``initial``."""
+    if cfg.widens and grows is not None and scores is None:
+        raise ValueError("a run whose steps grow (touch_patience, w3_patience) is rebuilt "
+                         "from its scores too")
     entries = [0, *accepted_indices]
     rises = (last_rises(entries, scores, climbs) if scores is not None
              else [0] * len(entries))

@@ -31,6 +31,8 @@ class EvolveConfig:
     touch_patience: int = 0  # the touch gene's step grows by touch_mutation_size after every
     # this many mutants without a better score, and is back to it once the score rises (0:
     # never grows; see HillClimber)
+    w3_patience: int = 0  # the W3 genes' step grows by w3_mutation_size after every this many
+    # mutants without a better score, and is back to it once the score rises (0: never grows)
     children: int = 1  # mutants per generation (lambda)
     selection: str = "rise"  # compare by "rise" (h_f - h_i) or by "fitness" (rise clipped at 0)
     resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
@@ -40,6 +42,7 @@ class EvolveConfig:
     win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the gap's
     # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
     effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
+    effort_resolution: float = 0.0  # a win's effort gain is compared to this, m (0: as it is)
     pool_score: str = "mean"  # against several traces: the "mean" of the games' scores, the
     # worst ("min") or the lower quartile ("q25")
     strategy: str = "hill"  # "hill": the paper's mutation-selection climber; "cma": CMA-ES
@@ -77,10 +80,12 @@ class EvolveConfig:
                              f"{self.population}")
         if self.sigma0 <= 0.0:
             raise ValueError(f"sigma0 must be positive, got {self.sigma0}")
-        if self.touch_patience < 0:
-            raise ValueError(f"touch_patience must be >= 0, got {self.touch_patience}")
-        if self.strategy == "cma" and self.touch_patience:
-            raise ValueError("cma adapts its own step size: it takes no --touch-patience")
+        if min(self.touch_patience, self.w3_patience) < 0:
+            raise ValueError(f"touch_patience and w3_patience must be >= 0, got "
+                             f"{self.touch_patience} and {self.w3_patience}")
+        if self.strategy == "cma" and self.widens:
+            raise ValueError("cma adapts its own step size: it takes neither --touch-patience "
+                             "nor --w3-patience")
         if min(self.restart_after, self.restart_unwon, self.climb_length) < 0:
             raise ValueError(f"restart_after, restart_unwon and climb_length must be >= 0, "
                              f"got {self.restart_after}, {self.restart_unwon} and "
@@ -90,6 +95,8 @@ class EvolveConfig:
                              "are for the hill climber with --compare stored")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
+        if self.effort_resolution < 0.0:
+            raise ValueError(f"effort_resolution must be >= 0, got {self.effort_resolution}")
         sizes = (self.mutation_size, self.w3_mutation_size, self.touch_mutation_size)
         if min(sizes) <= 0.0:
             raise ValueError(f"mutation sizes must be positive, got {', '.join(map(str, sizes))}")
@@ -125,10 +132,18 @@ class EvolveConfig:
                                for block in layout.blocks])
 
     def grows(self, layout: GeneLayout) -> np.ndarray:
-        """Which genes' steps grow while the climber stalls (``touch_patience``): the touch
-        gene's, shape (layout.size,), bool."""
-        return np.concatenate([np.full(block.size, block.name == TOUCH and
-                                       self.touch_patience > 0) for block in layout.blocks])
+        """Each gene's patience, shape (layout.size,), int: its step grows after every that many
+        mutants without a better score (``touch_patience`` for the touch gene, ``w3_patience``
+        for W3's; 0: a fixed step)."""
+        patience = {"w3": self.w3_patience, TOUCH: self.touch_patience}
+        return np.concatenate([np.full(block.size, patience.get(block.name, 0), dtype=np.int64)
+                               for block in layout.blocks])
+
+    @property
+    def widens(self) -> bool:
+        """Whether some gene's step grows while the climber stalls (its mutants' widths then
+        depend on the history's scores)."""
+        return bool(self.touch_patience or self.w3_patience)
 
     @property
     def restarts(self) -> bool:

@@ -95,8 +95,12 @@ class Evaluation:
         winning sooner. Without it a wave that neither helps nor spoils the lift is neutral
         and drifts. Games not won gain nothing: until the ball is out the game is to lift it
         at all, and a price on bending there taxed the search for the lift (docs/experiments.md,
-        "Where the experiments stand"). The saving is not rounded: of two wins, saving a little more
-        is a little better.
+        "Where the experiments stand"). The gain is compared to ``cfg.effort_resolution`` (by
+        default not rounded: of two wins, saving a little more is a little better). Beside
+        eight partners a gain of a tenth of a millimetre a game, bought by a wave a few
+        per cent smaller, fitted the eight and lost partners never met (docs/partners.md,
+        "The plateau, and the price fitted to eight"): to the resolution, such a mutant ties
+        its parent.
 
         A pooled evaluation scores its games' scores by ``cfg.pool_score``; a raced-out one,
         -inf."""
@@ -111,7 +115,8 @@ class Evaluation:
         height = to_resolution(height, cfg.resolution)
         if not won:
             return height
-        return height + cfg.effort_cost * self.bending_saved_s
+        return height + to_resolution(cfg.effort_cost * self.bending_saved_s,
+                                      cfg.effort_resolution)
 
 
 def to_resolution(height: float, resolution: float) -> float:

@@ -46,9 +46,11 @@ def score_ceiling(trace: Trace, cfg: EvolveConfig) -> float:
     """The most one game against ``trace`` can score under ``cfg``, m (``win_height="exit"``):
     the exit's height above the release (a won game's height; no game in play has its ball
     higher, :data:`SLACK_M` allowed), half a ``resolution`` step for the rounding, and the
-    effort saving of a win that did not bend at all from the release to the trace's end."""
+    effort saving of a win that did not bend at all from the release to the trace's end (and
+    half an ``effort_resolution`` step)."""
     exit_rise, most_s = _exit_rise_and_most_bend(trace)
-    return exit_rise + SLACK_M + cfg.resolution / 2.0 + cfg.effort_cost * most_s
+    return exit_rise + SLACK_M + cfg.resolution / 2.0 + cfg.effort_cost * most_s + \
+        cfg.effort_resolution / 2.0
 
 
 def _exit_rise_and_most_bend(trace: Trace) -> tuple[float, float]:
@@ -94,7 +96,8 @@ class Race:
 @dataclass(frozen=True)
 class GameCeiling:
     """What a game in play against a run's one trace can still score, m. Won, it scores the
-    exit's rise to the resolution (``won``, the same for every win) and the effort saving of
+    exit's rise to the resolution (``won``, the same for every win, with half an
+    ``effort_resolution`` step for the saving's rounding) and the effort saving of
     bending no more from now on: ``effort_cost`` m a bend-second of the ``most_s`` the trace
     allows, less those spent (mean |u - 0.5| each tick after the release, times ``dt`` s); not
     won, at most the exit's rise with :data:`SLACK_M` and half a resolution step (``held``)."""
@@ -121,7 +124,7 @@ def game_ceiling(problem: Problem, cfg: EvolveConfig) -> GameCeiling | None:
         return None
     trace = problem.trace
     exit_rise, most_s = _exit_rise_and_most_bend(trace)
-    return GameCeiling(to_resolution(exit_rise, cfg.resolution),  # every win's height
+    return GameCeiling(to_resolution(exit_rise, cfg.resolution) + cfg.effort_resolution / 2.0,
                        exit_rise + SLACK_M + cfg.resolution / 2.0, cfg.effort_cost, most_s,
                        trace.world.control_dt)
 
