@@ -17,8 +17,7 @@ scores better (:func:`grown`), which depends on nothing but the history. With
 ``restart_after``, ``restart_unwon`` or ``climb_length`` the run is several climbs: a climb
 that has stalled that long, whose parent has won no game after that many mutants, or that has
 run that many, ends, and the next starts from the initial chromosome (random-restart hill
-climbing); the best is the best climb's
-parent by its score (:meth:`ClimbState.best`).
+climbing); the best is the best climb's parent by its score (:meth:`ClimbState.best`).
 
 Randomness is indexed, never carried: evaluation i (0 is the initial chromosome, mutants count
 from 1) draws its mutation from the stream (seed, "mutation", i) and its neuron noise from
