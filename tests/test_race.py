@@ -18,7 +18,7 @@ from anc_cli.evolve.driver import Evaluator, run
 from anc_cli.evolve.fitness import Evaluation, evaluate, raced_out
 from anc_cli.evolve.race import Race, game_ceiling, raceable, score_ceiling
 from anc_cli.evolve.worker import GameWatch
-from anc_cli.sim.game import LOST, WON
+from anc_cli.sim.game import LOST, WON, exit_height
 from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 from anc_cli.store.trace import read_trace, write_trace
 
@@ -213,6 +213,22 @@ def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alo
         if game.outcome == WON:
             assert game.score(ALONE_MEAN) == pytest.approx(ceiling.at(spent), abs=1e-12)
         assert game.score(COARSE) <= game_ceiling(alone, COARSE).at(spent)  # rounded saving
+
+
+def test_both_ceilings_hold_a_win_whose_saving_rounds_up(alone):
+    """A win that bent nothing after the release saves all the trace allows; with the
+    effort gain rounded up by 0.4 of an --effort-resolution step it still scores under the
+    partner's ceiling and the in-game one, which allow half a step for it."""
+    most_s = game_ceiling(alone, ALONE_MEAN).most_s
+    step = ALONE_MEAN.effort_cost * most_s / 1.6  # the gain is 1.6 steps: rounded to 2
+    cfg = dataclasses.replace(ALONE_MEAN, effort_resolution=step)
+    exit_rise = exit_height(alone.trace.world) - alone.trace.ball_start[1]
+    thrifty = Evaluation(index=1, fitness=exit_rise, outcome=WON, ticks=1, rise=exit_rise,
+                         bending_saved_s=most_s, exit_rise=exit_rise)
+    gain = thrifty.score(cfg) - thrifty.score(dataclasses.replace(cfg, effort_cost=0.0))
+    assert gain == pytest.approx(2 * step)  # above the unrounded 1.6 steps
+    assert thrifty.score(cfg) <= score_ceiling(alone.trace, cfg)
+    assert thrifty.score(cfg) <= game_ceiling(alone, cfg).at(0.0)
 
 
 @pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN], ids=["stored", "mean"])
