@@ -16,6 +16,7 @@ from anc_cli.evolve.fitness import Evaluation, pool_score, pooled
 from anc_cli.seeding import run_stream
 from anc_cli.sim.bots import BotHabits, record_bot
 from anc_cli.sim.game import LOST, WON
+from anc_cli.stages.partners import play_set
 from anc_cli.stages.replay import evolved_robot
 from anc_cli.store.evolution import read_evolution
 from anc_cli.store.format import read_artefact
@@ -299,15 +300,28 @@ HABITS = {"low": "wide", "high": "busy"}  # the bots of traces/<experiment>/ (ma
 
 @pytest.mark.parametrize("experiment", ["low", "high"])
 def test_the_shipped_partner_sets(experiment):
-    """8 training bots; 16 held-out bots and 4 games played through the recorder; one world;
-    no trace in both sets; every release in a person's range."""
+    """Training: 8 bots and 4 games played through the recorder; held out: 16 bots and 4
+    games by hand; one world; no trace in both sets; every release in a person's range."""
     folder = ROOT / "traces" / experiment
-    train = [read_trace(p) for p in sorted((folder / "train").glob("*.h5"))]
+    train = {p.name: read_trace(p) for p in sorted((folder / "train").glob("*.h5"))}
     held = {p.name: read_trace(p) for p in sorted((folder / "held-out").glob("*.h5"))}
-    assert len(train) == 8 and len(held) == 20
-    assert {t.producer for t in train} == {f"bot:{experiment}:{HABITS[experiment]}"}
-    assert sum(t.producer == "human" for t in held.values()) == 4
-    assert {t.world for t in [*train, *held.values()]} == {WorldConfig()}
-    keys = {(t.move.tobytes(), t.bend.tobytes()) for t in train}
+    assert len(train) == 12 and len(held) == 20
+    for traces, bots in ((train, 8), (held, 16)):
+        assert [t.producer for t in traces.values()].count("human") == len(traces) - bots
+        assert {t.producer for t in traces.values()} == {f"bot:{experiment}:{HABITS[experiment]}",
+                                                         "human"}
+        assert all(name.startswith("hand-") == (t.producer == "human")
+                   for name, t in traces.items())
+    everyone = [*train.values(), *held.values()]
+    assert {t.world for t in everyone} == {WorldConfig()}
+    keys = {(t.move.tobytes(), t.bend.tobytes()) for t in train.values()}
     assert not keys & {(t.move.tobytes(), t.bend.tobytes()) for t in held.values()}
-    assert all(100 <= t.release_tick <= 400 for t in [*train, *held.values()])
+    assert all(100 <= t.release_tick <= 400 for t in everyone)
+
+
+def test_the_busy_games_by_hand_lift_the_ball_themselves():
+    """As the busy bots do (above), every busy game played by hand, training and held out,
+    lifts the ball out beside a robot that stands straight: a busy partner does the work."""
+    hands = sorted((ROOT / "traces" / "high").glob("*/hand-*.h5"))
+    assert len(hands) == 8
+    assert play_set(hands, baseline="straight")["wins"] == 8

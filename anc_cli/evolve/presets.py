@@ -20,10 +20,13 @@ from anc_cli.evolve.config import EvolveConfig
 # 2 cm per bend-second saved, and the 5-flop's ball weight evolved (193 genes)
 CLIMBER = {"win_height": "exit", "effort_cost": 0.02, "initiator_gene": True}
 # the partner-pool robots' controller and search: the touch gene and the latch, the ball
-# weight from 0, the touch and W3 steps that widen while the climber stalls, and the effort
-# gain of a win to 1 cm (docs/partners.md, "The plateau, and the price fitted to eight")
+# weight from 0, the touch and W3 steps that widen while the climber stalls, the effort gain
+# of a win to 1 cm (docs/partners.md, "The plateau, and the price fitted to eight"), and a
+# climb that has won none of its partners' games after 150 mutants starts again (beside 12
+# partners, 4 of them games by hand, some first climbs never win one: "People among the
+# training partners")
 PARTNERS = {"touch_gene": True, "latch_weight": 1.0, "ball_weight": 0.0, "touch_patience": 25,
-            "w3_patience": 25, "effort_resolution": 0.01}
+            "w3_patience": 25, "effort_resolution": 0.01, "restart_unwon": 150}
 
 
 @dataclass(frozen=True)
