@@ -44,7 +44,7 @@ from anc_cli.store.weights import read_weights
 __all__ = ["PRESETS", "bot_trace", "evolve", "findings", "load", "replay"]
 
 Pathish = os.PathLike | str
-STOP_FIELDS = ("accepted", "evaluations", "minutes", "target")
+STOP_FIELDS = ("accepted", "evaluations", "minutes", "target", "until_unbeatable")
 CONTROLLER_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerConfig))
 EVOLVE_FIELDS = tuple(f.name for f in dataclasses.fields(EvolveConfig))
 

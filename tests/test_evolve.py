@@ -348,6 +348,12 @@ def test_stop_rules():
     assert StopRule(target=0.5).reasons(state, 0.0, replays_parent=True)
     assert not StopRule().is_set() and StopRule(target=0.5).is_set()
     assert not StopRule().is_set()
+    # the most any chromosome can score: met at it, not below it, and not a budget of its own
+    state.parent_score = 0.9
+    assert StopRule(until_unbeatable=True, most=0.9).reasons(state, 0.0)
+    assert not StopRule(until_unbeatable=True, most=0.9000001).reasons(state, 0.0)
+    assert not StopRule(most=0.9).reasons(state, 0.0)
+    assert not StopRule(until_unbeatable=True, most=0.9).is_set()
 
 
 # ------------------------------------------------------------------ the command

@@ -143,11 +143,11 @@ def test_with_specs_192_genes_only_the_bending_differs(evolved):
     assert min(low_robot["wave_share"], high_robot["wave_share"]) > 0.9
 
 
-# make all's partner robots (anc evolve --preset partners): 400 mutants against the 12
+# make all's partner robots (anc evolve --preset partners): up to 400 mutants against the 12
 # training partners (8 bots, 4 games by hand), with the touch gene, the latch and the
 # initiator gene from 0, the touch and W3 steps widening after every 25 mutants without a
 # better score, a win's effort gain to 1 cm, a climb that has won no game after 150 mutants
-# started again
+# started again, and the run ended once its parent scores the most any robot can
 PARTNER_CLIMBER, PARTNER_CONTROLLER, PARTNER_BUDGET = PRESETS["partners"].configs()
 HELD_OUT_DRAWS = 2  # make all's partner replays' --draws
 HELD_OUT_BAR = 0.8  # issue 17: at least this share of the held-out partners won

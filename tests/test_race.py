@@ -10,17 +10,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from anc_cli.brain.genome import TOUCH
+from anc_cli.cli import app
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve import driver
 from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import Evaluator, run
 from anc_cli.evolve.fitness import Evaluation, evaluate, raced_out
-from anc_cli.evolve.race import Race, game_ceiling, raceable, score_ceiling
+from anc_cli.evolve.presets import PRESETS
+from anc_cli.evolve.race import Race, game_ceiling, most_score, raceable, score_ceiling
 from anc_cli.evolve.worker import GameWatch
 from anc_cli.sim.game import LOST, WON, exit_height
-from anc_cli.stages.evolve import initial_of, layout_of, load_problem
+from anc_cli.stages.evolve import EvolveRequest, initial_of, layout_of, load_problem, stop_rule
 from anc_cli.store.trace import read_trace, write_trace
+from tests.test_evolve import evolve_args, one_error_line
 
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
@@ -247,3 +251,76 @@ def test_the_race_within_a_game_is_taken_only_where_it_is_exact(alone, problem):
     assert game_ceiling(alone, ALONE_MEAN) is not None
     assert game_ceiling(problem, ALONE_MEAN) is None  # several partners: raced by games
     assert game_ceiling(alone, dataclasses.replace(ALONE_MEAN, win_height="ball")) is None
+
+
+# the partner-pool robots' scoring and wiring (make all's `--preset partners`)
+PARTNERS, PARTNER_WIRING, _ = PRESETS["partners"].configs()
+
+
+@pytest.fixture(scope="module")
+def busy():
+    """Three partners of the shipped busy training set, whole (two bots and a game by hand),
+    with the partner robots' wiring."""
+    paths = tuple(ROOT / "traces" / "high" / "train" / name
+                  for name in ("bot-201.h5", "bot-202.h5", "hand-16.h5"))
+    return load_problem(paths, GOLDEN, PARTNER_WIRING, seed=3)[0]
+
+
+def stander(problem) -> np.ndarray:
+    """The initial chromosome with its touch threshold above every summed reading a game
+    gives (5 against at most 3.9): the wave never starts and the robot stands straight."""
+    layout = layout_of(problem)
+    blocks = layout.unravel(initial_of(problem))
+    blocks[TOUCH] = np.full_like(blocks[TOUCH], 5.0)
+    return layout.ravel(blocks)
+
+
+def test_standing_straight_beside_busy_partners_scores_the_most_any_chromosome_can(busy,
+                                                                                   problem):
+    """Busy partners lift the ball out alone: a robot that does not bend wins every game and
+    saves all the bending the traces allow, and that is most_score, to the bit. A robot that
+    waves scores less; beside passive partners standing straight wins nothing."""
+    most = most_score(busy, PARTNERS)
+    standing = evaluate(busy, stander(busy), 0)
+    assert [game.outcome for game in standing.games] == [WON] * 3
+    assert standing.wave_activity == 0.0 and standing.score(PARTNERS) == most
+    waving = evaluate(busy, initial_of(busy), 0)
+    assert waving.wave_activity > 0.1 and waving.score(PARTNERS) < most
+    passive = evaluate(problem, stander(problem), 0)
+    assert WON not in [game.outcome for game in passive.games]
+    assert passive.score(PARTNERS) < most_score(problem, PARTNERS)
+    assert most_score(busy, dataclasses.replace(PARTNERS, win_height="ball")) is None
+
+
+def test_a_run_ends_once_its_parent_scores_the_most_any_can(busy):
+    """With until_unbeatable a run whose parent scores most_score ends before its budget;
+    without it, from the same parent, its mutants only tie it (nothing scores more)."""
+    most = most_score(busy, PARTNERS)
+    runs = {}
+    for until in (True, False):
+        genes = stander(busy)
+        state = ClimbState.start(genes, evaluate(busy, genes, 0), PARTNERS)
+        climber = HillClimber(PARTNERS, state, 3, PARTNERS.widths(layout_of(busy)),
+                              PARTNERS.grows(layout_of(busy)), genes)
+        with Evaluator(busy, 1) as evaluator:
+            runs[until] = run(climber, evaluator, StopRule(evaluations=4, until_unbeatable=until,
+                                                           most=most)), state
+    (fired, stopped), (spent, went_on) = runs[True], runs[False]
+    assert stopped.evaluations == 0 and fired == [f"score {most:.5f} is the most any "
+                                                  "chromosome can score"]
+    assert spent == ["evaluations 4 >= 4"] and went_on.evaluations == 4
+    assert max(went_on.history_score) == most == went_on.parent_score
+
+
+def test_until_unbeatable_needs_wins_scored_at_the_exit(busy, runner, short_trace, tmp_path):
+    request = EvolveRequest(traces=(short_trace,), weights_dir=GOLDEN, out=tmp_path / "x.h5",
+                            stop=StopRule(evaluations=3, until_unbeatable=True))
+    with pytest.raises(ValueError, match="win_height='exit'"):
+        stop_rule(request, busy)
+    exits = dataclasses.replace(request, evolve=PARTNERS)
+    assert stop_rule(exits, busy).most == most_score(busy, PARTNERS)
+    line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "y.h5",
+                                                         "--evaluations", "3",
+                                                         "--until-unbeatable")))
+    assert "--until-unbeatable needs --win-height exit" in line
+    assert not (tmp_path / "y.h5").exists()

@@ -62,6 +62,11 @@ def evolve(
         "--target", help="Stop at this fitness (m): the parent's (with --compare mean: the "
         "mean of at least 3 replays of it).")]
     = None,
+    until_unbeatable: Annotated[bool, typer.Option(
+        "--until-unbeatable", help="Also stop once the parent scores the most any chromosome "
+        "can (every game won, none bent in: a robot that stands straight while its partners "
+        "lift): from there mutants only tie it. Beside a budget; needs --win-height exit.")]
+    = False,
     seed: SeedOption = 0,
     workers: Annotated[int, typer.Option("--workers", min=1,
                                          help="Evaluation processes (default: all cores).")]
@@ -202,7 +207,7 @@ evolve.__doc__ += f"""
 PANELS = {  # anc evolve --help, in panels
     "Inputs and output": ("--trace", "--out", "--weights-dir", "--resume",
                           "--checkpoint-seconds", "--preset"),
-    "Budget": ("--accepted", "--evaluations", "--minutes", "--target"),
+    "Budget": ("--accepted", "--evaluations", "--minutes", "--target", "--until-unbeatable"),
     "Search": ("--children", "--compare", "--resolution", "--mutation-size",
                "--w3-mutation-size", "--touch-mutation-size", "--touch-patience",
                "--restart-after", "--restart-unwon", "--climb-length", "--strategy",
@@ -232,10 +237,14 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
     ``command``, for a missing budget or an impossible setting)."""
     p = params
     stop = StopRule(accepted=p["accepted"], evaluations=p["evaluations"],
-                    minutes=p["minutes"], target=p["target"])
+                    minutes=p["minutes"], target=p["target"],
+                    until_unbeatable=p["until_unbeatable"])
     if not stop.is_set():
         raise CliError(f"{command}: give a budget: --accepted, --evaluations, --minutes or "
                        f"--target")
+    if stop.until_unbeatable and p["win_height"] != "exit":
+        raise CliError(f"{command}: --until-unbeatable needs --win-height exit (only then has "
+                       f"a score a most that a game reaches)")
     return EvolveRequest(
         traces=trace_set(p["trace"]), weights_dir=p["weights_dir"], out=p["out"],
         seed=p["seed"], workers=p["workers"], scheduler=p["scheduler"],

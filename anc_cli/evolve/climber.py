@@ -356,13 +356,21 @@ def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveC
 
 @dataclass(frozen=True)
 class StopRule:
-    """When a run ends; any rule that is set and met ends it."""
+    """When a run ends; any rule that is set and met ends it.
+
+    ``until_unbeatable``: the run ends once its parent scores ``most``, the most any chromosome
+    can score against the run's partners (:func:`anc_cli.evolve.race.most_score`, which the
+    stage fills in from the problem): no mutant can then score more, only tie, and a run that goes
+    on just drifts among ties (pycma's ``ftarget``, with the target the score's own bound).
+    A run so stopped is the start of the run that is not, every dataset the same."""
 
     accepted: int | None = None
     evaluations: int | None = None
     minutes: float | None = None
     target: float | None = None
     confirm: int = 3  # with the parent replayed: the target must hold over this many replays
+    until_unbeatable: bool = False
+    most: float | None = None  # with until_unbeatable: the most a chromosome can score, m
 
     def reasons(self, state: ClimbState, elapsed_s: float, replays_parent: bool = False
                 ) -> list[str]:
@@ -382,8 +390,11 @@ class StopRule:
                              f"{state.parent_score:.4f} >= target {self.target}")
         elif self.target is not None and state.parent_fitness >= self.target:
             fired.append(f"fitness {state.parent_fitness:.4f} >= target {self.target}")
+        if self.until_unbeatable and self.most is not None and state.parent_score >= self.most:
+            fired.append(f"score {state.parent_score:.5f} is the most any chromosome can score")
         return fired
 
     def is_set(self) -> bool:
+        """Whether a budget is given (``until_unbeatable`` is not: a run may never reach it)."""
         return any(v is not None for v in (self.accepted, self.evaluations, self.minutes,
                                             self.target))

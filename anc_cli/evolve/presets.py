@@ -24,9 +24,12 @@ CLIMBER = {"win_height": "exit", "effort_cost": 0.02, "initiator_gene": True}
 # of a win to 1 cm (docs/partners.md, "The plateau, and the price fitted to eight"), and a
 # climb that has won none of its partners' games after 150 mutants starts again (beside 12
 # partners, 4 of them games by hand, some first climbs never win one: "People among the
-# training partners")
+# training partners"); and a run that scores the most any can (every game won standing
+# straight) ends there, as the busy partners' robots do long before their 400 mutants
+# ("What it costs")
 PARTNERS = {"touch_gene": True, "latch_weight": 1.0, "ball_weight": 0.0, "touch_patience": 25,
-            "w3_patience": 25, "effort_resolution": 0.01, "restart_unwon": 150}
+            "w3_patience": 25, "effort_resolution": 0.01, "restart_unwon": 150,
+            "until_unbeatable": True}
 
 
 @dataclass(frozen=True)

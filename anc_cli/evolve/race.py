@@ -62,6 +62,25 @@ def _exit_rise_and_most_bend(trace: Trace) -> tuple[float, float]:
     return exit_rise, MAX_BEND * max(0, trace.ticks - trace.release_tick) * trace.world.control_dt
 
 
+def most_score(problem: Problem, cfg: EvolveConfig) -> float | None:
+    """The most any chromosome can score against ``problem``'s partners under ``cfg``, m
+    (``win_height="exit"``; None otherwise, where a win's height has no bound that a game
+    reaches): each game won with no bending from the release to the trace's end (the exit's
+    rise and all the saving the trace allows, each to its resolution), or, where more, what a
+    game still in play could hold (the exit's rise with :data:`SLACK_M`), pooled as selection
+    pools them. A robot that stands straight while its partner lifts the ball out scores it
+    exactly (:class:`anc_cli.evolve.climber.StopRule`'s ``until_unbeatable``)."""
+    if cfg.win_height != "exit":
+        return None
+    bounds = []
+    for trace in problem.traces:
+        exit_rise, most_s = _exit_rise_and_most_bend(trace)
+        won = to_resolution(exit_rise, cfg.resolution) + \
+            to_resolution(cfg.effort_cost * most_s, cfg.effort_resolution)
+        bounds.append(max(won, to_resolution(exit_rise + SLACK_M, cfg.resolution)))
+    return pool_score(bounds, cfg.pool_score)
+
+
 def raceable(problem: Problem, cfg: EvolveConfig) -> bool:
     """Whether this run's mutants may be raced: several partners, a climber comparing to
     the parent's stored score, wins scored at the exit."""

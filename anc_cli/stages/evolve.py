@@ -8,6 +8,7 @@ run would. An evolved robot is played back by :mod:`anc_cli.stages.replay`.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
@@ -25,6 +26,7 @@ from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule, Strategy
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import NO_TLS, Evaluator, TlsFiles, run
 from anc_cli.evolve.fitness import Problem, evaluate
+from anc_cli.evolve.race import most_score
 from anc_cli.seeding import run_stream
 from anc_cli.sim.game import WON
 from anc_cli.store.evolution import EvolutionRecord, read_evolution, write_evolution
@@ -120,6 +122,7 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
     problem, inputs = load_problem(request.traces, request.weights_dir, request.controller,
                                    request.seed)
     trace, layout = problem.trace, layout_of(problem)
+    stop = stop_rule(request, problem)
     record = _resumable(request, inputs) if request.resume and request.out.exists() else None
     if record is None:
         initial = initial_of(problem)
@@ -135,7 +138,7 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
     def checkpoint(state: ClimbState, elapsed_s: float, done: bool) -> None:
         summary.clear()
         rate = (state.evaluations - evaluations_before) / max(time.monotonic() - began, 1e-9)
-        fired = request.stop.reasons(state, elapsed_s, request.evolve.replays_parent)
+        fired = stop.reasons(state, elapsed_s, request.evolve.replays_parent)
         summary.update(_summary(state, request, elapsed_s, fired, rate), warnings=warnings)
         try:
             write_evolution(request.out, state, initial, evolve=request.evolve,
@@ -149,13 +152,26 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
 
     with _evaluator(problem, request, client, cluster_workers, warnings) as evaluator:
         climber = _strategy(request, state, initial, layout)
-        run(climber, evaluator, request.stop,
+        run(climber, evaluator, stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
     # how much look-ahead this leg threw away, and how many games of raced-out mutants it did
     # not play (both depend on the workers, never the result)
     return dict(summary, lookahead_discarded=evaluator.discarded,
                 games_raced_out=evaluator.skipped)
+
+
+def stop_rule(request: EvolveRequest, problem: Problem) -> StopRule:
+    """The request's stop rule, with ``until_unbeatable``'s bound worked out for ``problem``
+    (ValueError where wins are not scored at the exit: there is no bound)."""
+    stop = request.stop
+    if not stop.until_unbeatable:
+        return stop
+    most = most_score(problem, request.evolve)
+    if most is None:
+        raise ValueError("until_unbeatable needs win_height='exit': only then has a score a "
+                         "most that a game reaches")
+    return dataclasses.replace(stop, most=most)
 
 
 def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
