@@ -4,6 +4,7 @@ measure, every seed a dot and each group's median a bar, from :mod:`anc_cli.repo
 from __future__ import annotations
 
 import html
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ from anc_cli.store.format import ArtefactError
 
 FIGURE = "sweep-measures.png"
 DPI = 110
+TITLE_CHARS = 46  # a panel title's line, characters: a 3.2-inch panel holds some 48 at 9 pt
 
 
 @dataclass
@@ -64,7 +66,8 @@ def strip_plot(found: list[Group], out: Path) -> str:
                            alpha=0.7, color="tab:red" if group.trace == "high" else "tab:blue")
                 ax.hlines(np.median(values), x - 0.3, x + 0.3, color="black", linewidth=2)
         ax.set_xticks(range(len(found)), [g.name for g in found], rotation=20, fontsize=8)
-        ax.set_title(MEASURES[measure], fontsize=9)
+        # wrapped: a long name ran past its panel (held-out wave on a 3-column figure)
+        ax.set_title(textwrap.fill(MEASURES[measure], TITLE_CHARS), fontsize=9)
         ax.grid(axis="y", alpha=0.3)
     for ax in axes[len(measures):]:
         ax.set_visible(False)
