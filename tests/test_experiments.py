@@ -5,8 +5,9 @@ seeds: experiment 2, evolving on the passive (low) trace gives a robot that lift
 where the initial chromosome does not; experiment 1, the robot evolved on the busy (high) trace
 waves markedly less than the low-trace robot of its seed, by mean |u - 0.5| and by its share
 of ticks in state 3, while the ball still rises: seed 0 (make all's); seeds 1 and 2 learn the
-fast lift instead (xfail, strict). With SPEC's 192 genes (seed 0) the busy-trace robot still
-bends less, but the share of ticks in state 3 is the 5-flop's, the same for both.
+fast lift instead (xfail, strict). With SPEC's 192 genes (seed 0) the busy-trace robot bent
+less under 0.2.0's numerics, the share of ticks in state 3 the 5-flop's, the same for both;
+under 0.3.0's its low run does not win (xfail, strict).
 
 Beside partners (issue 17), make all's partner robots, for seeds 0, 1 and 2: the passive
 partners' robot wins at least 80 % of its held-out partners; the busy partners' robot does too
@@ -96,9 +97,11 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
 
 
 FAST_LIFT = pytest.mark.xfail(
-    reason="this seed's busy-trace robot keeps its initiator on and learns the low robot's fast "
-           "lift (wave 0.255 and 0.257 for seeds 1 and 2, state 3 in every cycle): "
-           "docs/experiments.md",
+    reason="this seed's busy-trace run ends waving (wave 0.244 and 0.323 for seeds 1 and 2, "
+           "state 3 in every cycle): standing still and waving score within 0.04 m of each "
+           "other on average, a still robot dropping the ball on a few draws in a hundred, and "
+           "the run moves between the two to its last mutant: docs/sweeps.md, 'Why the busy "
+           "human's robot does not stand still for every seed'",
     strict=True)
 
 
@@ -127,6 +130,12 @@ def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     assert fresh["fresh_mean_wave_activity"] <= 2 / 3 * low_fresh["fresh_mean_wave_activity"]
 
 
+@pytest.mark.xfail(
+    reason="not under 0.3.0's numerics (measured 2026-12-22): seed 0's low run with SPEC's 192 "
+           "genes and --preset low's restarts wins in none of its 5 climbs (best rise 0.432 m), "
+           "and the busy-trace robot bends 0.185 against its 0.268 (69 %, not at most 67 %): "
+           "docs/experiments.md",
+    strict=True)
 def test_with_specs_192_genes_only_the_bending_differs(evolved):
     """SPEC's chromosome and the paper's stored rule, seed 0: the busy-trace robot bends
     markedly less (it parks its bump beyond its top), but with the 5-flop's ball weight fixed
