@@ -25,9 +25,9 @@ from pathlib import Path
 from typing import Any
 
 from anc_cli.config import ControllerConfig, WorldConfig
-from anc_cli.evolve.climber import StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.presets import PRESETS, with_preset
+from anc_cli.evolve.stop import StopRule
 from anc_cli.sim.baselines import BASELINES
 from anc_cli.sim.bots import record_bot
 from anc_cli.sim.game import EpisodeResult

@@ -44,10 +44,11 @@ from anc_cli.brain.controller import Brain, NeuralController
 from anc_cli.brain.genome import GeneLayout, initial_chromosome
 from anc_cli.brain.mlp import forward, init_mlp
 from anc_cli.config import ControllerConfig, WorldConfig
-from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
+from anc_cli.evolve.climber import ClimbState, HillClimber
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import Evaluator, run
 from anc_cli.evolve.fitness import Problem, evaluate, make_controller
+from anc_cli.evolve.stop import StopRule
 from anc_cli.sim.episode import run_episode
 from anc_cli.sim.trace import Trace, TracePlayer
 from anc_cli.sim.world import World

@@ -22,14 +22,15 @@ from anc_cli.evolve.climber import (
     Candidate,
     ClimbState,
     HillClimber,
-    StopRule,
     chromosome_at,
     grown,
     mutation,
     noise_index,
+    paired_bar,
 )
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.fitness import Evaluation, bending_saved, evaluate, evaluate_fresh
+from anc_cli.evolve.stop import StopRule
 from anc_cli.seeding import run_stream
 from anc_cli.sim.game import EpisodeResult
 from anc_cli.stages.replay import evolved_robot, replay_evolved
@@ -144,6 +145,35 @@ def test_the_parent_is_replayed_and_mutants_must_reach_its_mean():
     assert [noise_index(i, cfg) for i in range(6)] == [0, 1, 1, 3, 3, 5]
     with pytest.raises(ValueError, match="compare"):
         EvolveConfig(compare="never")
+
+
+def test_paired_mutants_face_the_parents_replay_on_their_own_draw():
+    """--compare paired: the parent is replayed as with mean, on the generation's noise, but
+    its mutants face that replay, not the mean. A draw that drops the parent's ball then
+    lowers its own generation's bar only: under mean it lowers the mean for the generations
+    after it too, and a mutant the replay beats by 40 cm is kept (docs/sweeps.md, 'Why the
+    busy human's robot does not stand still for every seed'). The mean of the replays is
+    the parent's score under both."""
+    games = [[result(1, 0.70), result(1, 0.90)],  # the replay lifts, the mutant less
+             [result(2, -0.85), result(2, -0.80)],  # both drop the ball
+             [result(3, 0.50), result(3, 0.90)]]  # the replay lifts, the mutant less
+    for compare, kept, means in (("paired", [False, False, False], [0.85, 0.30, 0.45]),
+                                 ("mean", [False, False, True], [0.85, 0.30, 0.50])):
+        cfg = EvolveConfig(children=1, compare=compare)
+        state = ClimbState.start(np.zeros(4), result(0, 0.80), cfg)
+        climber = make_climber(cfg, state)
+        batch = climber.ask()
+        assert [(c.index, c.noise, c.parent) for c in batch] == [(1, 1, False), (1, 1, True)]
+        told, scores = [], []
+        for generation in games:
+            told.append(climber.tell(climber.ask(), generation))
+            scores.append(state.parent_score)
+        assert told == kept and scores == pytest.approx(means), compare
+    cfg = EvolveConfig(compare="paired")
+    assert paired_bar([result(1, 0.2)], cfg) == 0.2
+    assert paired_bar([result(1, 0.2)], EvolveConfig(compare="mean")) is None
+    with pytest.raises(ValueError, match="replays its parent once"):
+        paired_bar([result(1, 0.1), result(1, 0.2)], cfg)
 
 
 def test_heights_are_compared_to_the_resolution():
@@ -358,7 +388,7 @@ def test_stop_rules():
 
 # ------------------------------------------------------------------ the command
 @pytest.mark.parametrize(("children", "compare"), [(1, "stored"), (3, "stored"), (1, "mean"),
-                                                   (2, "mean")])
+                                                   (2, "mean"), (2, "paired")])
 def test_worker_count_does_not_change_the_result(runner, short_trace, tmp_path, children,
                                                  compare):
     for workers in ("1", "2"):

@@ -23,9 +23,9 @@ import pytest
 
 from anc_cli.brain.controller import initiator_weight
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.climber import StopRule
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.presets import PRESETS
+from anc_cli.evolve.stop import StopRule
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import play_set, trace_set
 from anc_cli.stages.replay import evolved_robot, fresh_figures, replay_evolved

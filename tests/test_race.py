@@ -14,12 +14,13 @@ from anc_cli.brain.genome import TOUCH
 from anc_cli.cli import app
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve import driver
-from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule
+from anc_cli.evolve.climber import ClimbState, HillClimber
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import Evaluator, run
 from anc_cli.evolve.fitness import Evaluation, evaluate, raced_out
 from anc_cli.evolve.presets import PRESETS
 from anc_cli.evolve.race import Race, game_ceiling, most_score, raceable, score_ceiling
+from anc_cli.evolve.stop import StopRule
 from anc_cli.evolve.worker import GameWatch
 from anc_cli.sim.game import LOST, WON, exit_height
 from anc_cli.stages.evolve import EvolveRequest, initial_of, layout_of, load_problem, stop_rule
@@ -188,6 +189,7 @@ ALONE_STORED = dataclasses.replace(RACED, children=2, effort_cost=0.2)
 # experiment 1's comparison: the parent replayed beside each mutant, heights to 1 cm
 ALONE_MEAN = dataclasses.replace(ALONE_STORED, children=1, compare="mean", resolution=0.01)
 COARSE = dataclasses.replace(ALONE_MEAN, effort_resolution=0.01)  # the saving to 1 cm too
+ALONE_PAIRED = dataclasses.replace(ALONE_MEAN, compare="paired")  # the replay itself the bar
 
 
 @pytest.fixture(scope="module")
@@ -235,7 +237,8 @@ def test_both_ceilings_hold_a_win_whose_saving_rounds_up(alone):
     assert thrifty.score(cfg) <= game_ceiling(alone, cfg).at(0.0)
 
 
-@pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN], ids=["stored", "mean"])
+@pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN, ALONE_PAIRED],
+                         ids=["stored", "mean", "paired"])
 def test_a_run_against_one_partner_is_raced_within_its_games_and_is_the_run(alone, cfg):
     """Against one trace a mutant's game stops once its ceiling is below the bar (with the
     parent replayed, once the replay has ended): the same run, serial and on two workers,

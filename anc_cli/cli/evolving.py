@@ -26,10 +26,11 @@ from anc_cli.cli.app import (
 )
 from anc_cli.cli.render import evolve_progress
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.climber import GROWTH_CAP, StopRule
+from anc_cli.evolve.climber import GROWTH_CAP
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import TlsFiles
 from anc_cli.evolve.presets import PRESETS, preset_help, with_preset
+from anc_cli.evolve.stop import StopRule
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.stages.partners import trace_set
 
@@ -76,7 +77,8 @@ def evolve(
     = 1,
     compare: Annotated[str, typer.Option(
         "--compare", help="stored: mutants face the parent's score when it was accepted (the "
-        "paper); mean: the parent is replayed every generation and they face its mean.")]
+        "paper); mean: the parent is replayed every generation and they face its mean; "
+        "paired: replayed so, they face its replay on their own noise draw.")]
     = "stored",
     resolution: Annotated[float, typer.Option(
         "--resolution", min=0.0, help="Compare heights to this, m (0: to the last bit).")]

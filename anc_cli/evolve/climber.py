@@ -12,6 +12,9 @@ Scores can be compared to a resolution (``resolution``, m). The parent's score i
 had when accepted (``compare="stored"``, the paper's rule) or, with ``compare="mean"``, the
 mean of it and of a replay of the parent in every generation since (same noise as the
 generation's mutants), so a parent that won by a lucky draw is found out. With
+``compare="paired"`` the parent is replayed so too, but a generation's mutants face its replay
+on their own draw (common random numbers), not the mean: a draw that drops the parent's ball
+lowers only its own generation's bar; the mean is still kept, as the parent's score. With
 ``touch_patience`` (``w3_patience``) the touch gene's (W3's) step widens while no mutant
 scores better (:func:`grown`), which depends on nothing but the history. With
 ``restart_after``, ``restart_unwon`` or ``climb_length`` the run is several climbs: a climb
@@ -44,11 +47,22 @@ if TYPE_CHECKING:  # the climber reads results, it never plays a game: no physic
 
 
 def noise_index(index: int, cfg: EvolveConfig) -> int:
-    """The noise stream evaluation ``index`` ran with: its own, or ("mean") its generation's,
-    which its siblings and the replayed parent share. Evaluation 0 is the initial one."""
+    """The noise stream evaluation ``index`` ran with: its own, or (the parent replayed) its
+    generation's, which its siblings and the replayed parent share. Evaluation 0 is the
+    initial one."""
     if index == 0 or not cfg.replays_parent:
         return index
     return index - (index - 1) % cfg.children
+
+
+def paired_bar(replays: Sequence[Evaluation], cfg: EvolveConfig) -> float | None:
+    """(``compare="paired"``) what a generation's mutants must reach: the parent's replay on
+    their draw, m (one replay a generation); None under the other compares."""
+    if cfg.compare != "paired":
+        return None
+    if len(replays) != 1:
+        raise ValueError(f"a paired generation replays its parent once, got {len(replays)}")
+    return replays[0].score(cfg)
 
 
 def mutation(widths: np.ndarray, cfg: EvolveConfig, seed: int, index: int) -> np.ndarray:
@@ -289,17 +303,20 @@ class HillClimber:
         """Take one generation's results (in candidate order); True if the parent changed."""
         state = self.state
         replayed = [r for c, r in zip(candidates, results, strict=True) if c.parent]
-        for again in replayed:  # ("mean") the bar: the mean of all the parent's replays so far
+        for again in replayed:  # the parent's score: the mean of all its replays so far
             n = state.parent_samples
             state.parent_score = (n * state.parent_score + again.score(self.cfg)) / (n + 1)
             state.parent_samples = n + 1
+        bar = paired_bar(replayed, self.cfg)
+        if bar is None:  # ("stored", "mean") the parent's score is the bar
+            bar = state.parent_score
         if replayed:
             kept = [k for k, c in enumerate(candidates) if not c.parent]
             candidates, results = [candidates[k] for k in kept], [results[k] for k in kept]
         best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
         score = results[best].score(self.cfg)
-        changed = score >= state.parent_score
+        changed = score >= bar
         if changed:
             state.accept(candidates[best], results[best], score, self.cfg)
         if self.cfg.restarts and self._climb_over():
@@ -352,49 +369,3 @@ def chromosome_at(initial: np.ndarray, accepted_indices: list[int], cfg: EvolveC
         genes = genes + mutation(step_of(widths, grows, cfg, index, rises[k - 1]), cfg, seed,
                                  index)
     return genes
-
-
-@dataclass(frozen=True)
-class StopRule:
-    """When a run ends; any rule that is set and met ends it.
-
-    ``until_unbeatable``: the run ends once its parent scores ``most``, the most any chromosome
-    can score against the run's partners (:func:`anc_cli.evolve.race.most_score`, which the
-    stage fills in from the problem): no mutant can then score more, only tie, and a run that goes
-    on just drifts among ties (pycma's ``ftarget``, with the target the score's own bound).
-    A run so stopped is the start of the run that is not, every dataset the same."""
-
-    accepted: int | None = None
-    evaluations: int | None = None
-    minutes: float | None = None
-    target: float | None = None
-    confirm: int = 3  # with the parent replayed: the target must hold over this many replays
-    until_unbeatable: bool = False
-    most: float | None = None  # with until_unbeatable: the most a chromosome can score, m
-
-    def reasons(self, state: ClimbState, elapsed_s: float, replays_parent: bool = False
-                ) -> list[str]:
-        """The rules that fired. With ``replays_parent`` the target is met when the mean of
-        the parent's replays reaches it, over at least ``confirm`` replays (one lucky draw
-        does not end a run); otherwise when the parent's fitness does."""
-        fired = []
-        if self.accepted is not None and state.accepted >= self.accepted:
-            fired.append(f"accepted {state.accepted} >= {self.accepted}")
-        if self.evaluations is not None and state.evaluations >= self.evaluations:
-            fired.append(f"evaluations {state.evaluations} >= {self.evaluations}")
-        if self.minutes is not None and elapsed_s >= 60.0 * self.minutes:
-            fired.append(f"minutes {elapsed_s / 60:.2f} >= {self.minutes}")
-        if self.target is not None and replays_parent:
-            if state.parent_samples >= self.confirm and state.parent_score >= self.target:
-                fired.append(f"mean of {state.parent_samples} replays "
-                             f"{state.parent_score:.4f} >= target {self.target}")
-        elif self.target is not None and state.parent_fitness >= self.target:
-            fired.append(f"fitness {state.parent_fitness:.4f} >= target {self.target}")
-        if self.until_unbeatable and self.most is not None and state.parent_score >= self.most:
-            fired.append(f"score {state.parent_score:.5f} is the most any chromosome can score")
-        return fired
-
-    def is_set(self) -> bool:
-        """Whether a budget is given (``until_unbeatable`` is not: a run may never reach it)."""
-        return any(v is not None for v in (self.accepted, self.evaluations, self.minutes,
-                                            self.target))

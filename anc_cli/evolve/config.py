@@ -13,7 +13,7 @@ import numpy as np
 
 from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 
-COMPARES = ("mean", "stored")
+COMPARES = ("mean", "paired", "stored")
 SELECTIONS = ("rise", "fitness")
 WIN_HEIGHTS = ("ball", "exit")
 POOL_SCORES = ("mean", "min", "q25")  # how the games against several partners score together
@@ -38,7 +38,9 @@ class EvolveConfig:
     resolution: float = 0.0  # heights are compared to this, m (0: to the last bit)
     compare: str = "stored"  # "stored": the score the parent got when it was accepted (the
     # paper's rule, blind to a lucky draw); "mean": each generation replays the parent too
-    # (same noise as its mutants) and the mutants must reach the mean of all its replays
+    # (same noise as its mutants) and the mutants must reach the mean of all its replays;
+    # "paired": replayed so too, the mutants must reach this generation's replay (common
+    # random numbers: a draw that drops the parent's ball moves only its own generation's bar)
     win_height: str = "ball"  # a won game's h_f: the "ball" centre at that tick, or the gap's
     # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
     effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
@@ -152,7 +154,8 @@ class EvolveConfig:
 
     @property
     def replays_parent(self) -> bool:
-        return self.compare == "mean"
+        """Whether each generation replays the parent beside its mutants ("mean", "paired")."""
+        return self.compare in ("mean", "paired")
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -22,9 +22,10 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 from dataclasses import dataclass
 from pathlib import Path
 
-from anc_cli.evolve.climber import Candidate, ClimbState, StopRule, Strategy
+from anc_cli.evolve.climber import Candidate, ClimbState, Strategy
 from anc_cli.evolve.fitness import Evaluation, Problem, pooled, raced_out
 from anc_cli.evolve.race import GameCeiling, GameRace, Race, game_ceiling, race_ceilings
+from anc_cli.evolve.stop import StopRule
 from anc_cli.evolve.worker import (
     CEILING_FIELDS,
     RACED_RING,

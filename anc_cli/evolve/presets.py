@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.climber import StopRule
 from anc_cli.evolve.config import EvolveConfig
+from anc_cli.evolve.stop import StopRule
 
 # make all's scoring and extension, shared by its runs: a win scored at the gap's exit plus
 # 2 cm per bend-second saved, and the 5-flop's ball weight evolved (193 genes)

@@ -23,7 +23,8 @@ Against one partner there is one game a mutant, and the race is within it
 saving of bending no more from now on, and what it has bent since the release is spent. Once
 that is below the bar the game is stopped where it stands. The bar is the parent's stored
 score, known when the game starts, or (``compare="mean"``) the mean of the parent's replays
-with this generation's, known once that replay has ended (:class:`GameRace`).
+with this generation's, known once that replay has ended (:class:`GameRace`), or
+(``compare="paired"``) that replay's score itself.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from anc_cli.evolve.climber import paired_bar
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.fitness import MAX_BEND, Evaluation, Problem, pool_score, to_resolution
 from anc_cli.sim.game import exit_height
@@ -69,7 +71,7 @@ def most_score(problem: Problem, cfg: EvolveConfig) -> float | None:
     rise and all the saving the trace allows, each to its resolution), or, where more, what a
     game still in play could hold (the exit's rise with :data:`SLACK_M`), pooled as selection
     pools them. A robot that stands straight while its partner lifts the ball out scores it
-    exactly (:class:`anc_cli.evolve.climber.StopRule`'s ``until_unbeatable``)."""
+    exactly (:class:`anc_cli.evolve.stop.StopRule`'s ``until_unbeatable``)."""
     if cfg.win_height != "exit":
         return None
     bounds = []
@@ -161,6 +163,9 @@ class GameRace:
 
     def bar(self, replays: Sequence[Evaluation]) -> float:
         """The score a mutant of this generation must reach, given its parent's replays."""
+        paired = paired_bar(replays, self.cfg)
+        if paired is not None:  # its replay on the mutants' draw
+            return paired
         score, n = self.score, self.samples
         for again in replays:  # the same arithmetic as tell's, in the same order
             score = (n * score + again.score(self.cfg)) / (n + 1)

@@ -22,11 +22,12 @@ from anc_cli.atomic import WriteError, one_writer
 from anc_cli.brain.genome import GeneLayout, initial_chromosome
 from anc_cli.builds import mismatches
 from anc_cli.config import ControllerConfig
-from anc_cli.evolve.climber import ClimbState, HillClimber, StopRule, Strategy
+from anc_cli.evolve.climber import ClimbState, HillClimber, Strategy
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import NO_TLS, Evaluator, TlsFiles, run
 from anc_cli.evolve.fitness import Problem, evaluate
 from anc_cli.evolve.race import most_score
+from anc_cli.evolve.stop import StopRule
 from anc_cli.seeding import run_stream
 from anc_cli.sim.game import WON
 from anc_cli.store.evolution import EvolutionRecord, read_evolution, write_evolution
