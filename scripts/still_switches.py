@@ -17,6 +17,7 @@ import statistics
 import sys
 from pathlib import Path
 
+from anc_cli.evolve.climber import replayed_score
 from anc_cli.evolve.fitness import evaluate
 from anc_cli.stages.replay import evolved_robot
 from anc_cli.store.evolution import read_evolution
@@ -25,21 +26,18 @@ from anc_cli.store.format import ArtefactError
 STILL = 0.05  # mean |u - 0.5| under this on its own draw: a robot that stands still
 
 
-def switch(out: Path, k: int, cfg) -> tuple[list[float], float]:
-    """The still parent's (entry ``k - 1``) replays before entry ``k`` was kept, and the bar."""
-    state = read_evolution(out).state
+def switch(out: Path, state, k: int, cfg) -> tuple[list[float], float]:
+    """The still parent's (entry ``k - 1``) replay scores before entry ``k`` was kept, and the
+    bar they made."""
     parent = evolved_robot(out, accepted=k - 1)
     own = evaluate(parent.problem, parent.genes, parent.noise).score(cfg)
     if own != state.history_score[k - 1]:
         raise ArtefactError(out, f"entry {k - 1} replays to {own}, not its "
                                  f"{state.history_score[k - 1]}: other nets or code")
     first, last = state.history_evaluation[k - 1] + 1, state.history_evaluation[k]
-    replays = [evaluate(parent.problem, parent.genes, g).score(cfg) for g in range(first, last + 1)]
-    bar, n = state.history_score[k - 1], 1
-    for again in replays:
-        bar = (n * bar + again) / (n + 1)
-        n += 1
-    return replays, bar
+    replays = [evaluate(parent.problem, parent.genes, g) for g in range(first, last + 1)]
+    bar, _ = replayed_score(state.history_score[k - 1], 1, replays, cfg)
+    return [r.score(cfg) for r in replays], bar
 
 
 def main(out: Path) -> None:
@@ -53,7 +51,7 @@ def main(out: Path) -> None:
     for k in range(1, len(wave)):
         if not wave[k - 1] < STILL <= wave[k]:
             continue
-        replays, bar = switch(out, k, cfg)
+        replays, bar = switch(out, state, k, cfg)
         dropped = min(replays) < 0
         after_drop += dropped
         bars.append(bar)

@@ -23,10 +23,10 @@ from anc_cli.evolve.climber import (
     ClimbState,
     HillClimber,
     chromosome_at,
+    generation_bar,
     grown,
     mutation,
     noise_index,
-    paired_bar,
 )
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.fitness import Evaluation, bending_saved, evaluate, evaluate_fresh
@@ -170,10 +170,10 @@ def test_paired_mutants_face_the_parents_replay_on_their_own_draw():
             scores.append(state.parent_score)
         assert told == kept and scores == pytest.approx(means), compare
     cfg = EvolveConfig(compare="paired")
-    assert paired_bar([result(1, 0.2)], cfg) == 0.2
-    assert paired_bar([result(1, 0.2)], EvolveConfig(compare="mean")) is None
+    assert generation_bar(0.5, [result(1, 0.2)], cfg) == 0.2
+    assert generation_bar(0.5, [result(1, 0.2)], EvolveConfig(compare="mean")) == 0.5
     with pytest.raises(ValueError, match="replays its parent once"):
-        paired_bar([result(1, 0.1), result(1, 0.2)], cfg)
+        generation_bar(0.5, [result(1, 0.1), result(1, 0.2)], cfg)
 
 
 def test_heights_are_compared_to_the_resolution():

@@ -55,11 +55,22 @@ def noise_index(index: int, cfg: EvolveConfig) -> int:
     return index - (index - 1) % cfg.children
 
 
-def paired_bar(replays: Sequence[Evaluation], cfg: EvolveConfig) -> float | None:
-    """(``compare="paired"``) what a generation's mutants must reach: the parent's replay on
-    their draw, m (one replay a generation); None under the other compares."""
+def replayed_score(score: float, samples: int, replays: Sequence[Evaluation],
+                   cfg: EvolveConfig) -> tuple[float, int]:
+    """The parent's score (m) and its count of samples once this generation's replays are in:
+    the running mean of its score when accepted and every replay since, in replay order."""
+    for again in replays:
+        score = (samples * score + again.score(cfg)) / (samples + 1)
+        samples += 1
+    return score, samples
+
+
+def generation_bar(score: float, replays: Sequence[Evaluation], cfg: EvolveConfig) -> float:
+    """What a generation's mutants must reach, m, given the parent's ``score`` with this
+    generation's replays in (:func:`replayed_score`): that score, or (``compare="paired"``)
+    the parent's one replay on the mutants' draw."""
     if cfg.compare != "paired":
-        return None
+        return score
     if len(replays) != 1:
         raise ValueError(f"a paired generation replays its parent once, got {len(replays)}")
     return replays[0].score(cfg)
@@ -303,13 +314,9 @@ class HillClimber:
         """Take one generation's results (in candidate order); True if the parent changed."""
         state = self.state
         replayed = [r for c, r in zip(candidates, results, strict=True) if c.parent]
-        for again in replayed:  # the parent's score: the mean of all its replays so far
-            n = state.parent_samples
-            state.parent_score = (n * state.parent_score + again.score(self.cfg)) / (n + 1)
-            state.parent_samples = n + 1
-        bar = paired_bar(replayed, self.cfg)
-        if bar is None:  # ("stored", "mean") the parent's score is the bar
-            bar = state.parent_score
+        state.parent_score, state.parent_samples = replayed_score(
+            state.parent_score, state.parent_samples, replayed, self.cfg)
+        bar = generation_bar(state.parent_score, replayed, self.cfg)
         if replayed:
             kept = [k for k, c in enumerate(candidates) if not c.parent]
             candidates, results = [candidates[k] for k in kept], [results[k] for k in kept]

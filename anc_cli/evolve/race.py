@@ -32,7 +32,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from anc_cli.evolve.climber import paired_bar
+from anc_cli.evolve.climber import generation_bar, replayed_score
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.fitness import MAX_BEND, Evaluation, Problem, pool_score, to_resolution
 from anc_cli.sim.game import exit_height
@@ -162,12 +162,7 @@ class GameRace:
     cfg: EvolveConfig
 
     def bar(self, replays: Sequence[Evaluation]) -> float:
-        """The score a mutant of this generation must reach, given its parent's replays."""
-        paired = paired_bar(replays, self.cfg)
-        if paired is not None:  # its replay on the mutants' draw
-            return paired
-        score, n = self.score, self.samples
-        for again in replays:  # the same arithmetic as tell's, in the same order
-            score = (n * score + again.score(self.cfg)) / (n + 1)
-            n += 1
-        return score
+        """The score a mutant of this generation must reach, given its parent's replays (as
+        :meth:`anc_cli.evolve.climber.HillClimber.tell` makes it, the same arithmetic)."""
+        score, _ = replayed_score(self.score, self.samples, replays, self.cfg)
+        return generation_bar(score, replays, self.cfg)
