@@ -228,8 +228,10 @@ test: install
 	$(BIN)/ruff check anc_cli tests bench scripts
 	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
+# the long runs' artefacts stay in .test-long/ (pytest empties it when the next such run
+# starts), to be read after with anc replay, anc report or scripts/still_switches.py
 test-long: install
-	ANC_LONG=1 $(BIN)/python -m pytest -q -m long
+	ANC_LONG=1 $(BIN)/python -m pytest -q -m long --basetemp=.test-long
 
 # the documentation site from docs/ (mkdocs with the Material theme, the API reference from
 # the docstrings by mkdocstrings), offline, every warning an error -> site/index.html

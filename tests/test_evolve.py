@@ -29,7 +29,13 @@ from anc_cli.evolve.climber import (
     noise_index,
 )
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.fitness import Evaluation, bending_saved, evaluate, evaluate_fresh
+from anc_cli.evolve.fitness import (
+    Evaluation,
+    bend_allowed,
+    bending_saved,
+    evaluate,
+    evaluate_fresh,
+)
 from anc_cli.evolve.stop import StopRule
 from anc_cli.seeding import run_stream
 from anc_cli.sim.game import EpisodeResult
@@ -231,6 +237,40 @@ def test_a_game_saves_the_bending_it_did_not_spend_and_the_time_it_did_not_take(
     assert bending_saved(trace, slower) < bending_saved(trace, game)
     unreleased = dataclasses.replace(game, release_tick=None)
     assert bending_saved(trace, unreleased) == 0.0
+
+
+def test_at_its_rate_a_win_saves_by_bending_less_each_second_not_by_ending_sooner():
+    """--effort-basis rate: the saving is what a game's mean |u - 0.5| leaves of the most over
+    all the trace's time after the release. Two wins that bend alike each second save alike
+    however soon they end (spent: the sooner saves more), and a still robot that waits for its
+    partner's lift saves more than one that lifts the ball out fast while waving (spent: the
+    fast one can save as much)."""
+    trace = read_trace(ROOT / "traces" / "high.h5")
+    release, dt = trace.release_tick, trace.world.control_dt
+
+    def win(ticks_after_release: int, wave: float) -> Evaluation:
+        game = EpisodeResult(outcome="won", ticks=release + ticks_after_release,
+                             release_tick=release, release_height=0.9, final_height=1.7,
+                             max_height=1.7, wave_activity=wave)
+        return dataclasses.replace(won(0, 0.8, bending_saved(trace, game), wave),
+                                   bend_allowed_s=bend_allowed(trace, game))
+
+    spent = EvolveConfig(effort_cost=0.02)
+    rate = dataclasses.replace(spent, effort_basis="rate")
+    fast, slow = win(150, 0.25), win(600, 0.25)
+    assert fast.score(spent) > slow.score(spent)
+    assert fast.score(rate) == slow.score(rate)
+    assert fast.effort_saved_s(rate) == pytest.approx(
+        0.5 * (trace.ticks - release) * dt * (1 - 0.25 / 0.5))
+    still = win(trace.ticks - release - 1, 0.01)  # waits all but the trace's last tick
+    waving = win(int(0.01 / 0.25 * (trace.ticks - release)), 0.25)  # bends as much, sooner
+    assert waving.score(spent) == pytest.approx(still.score(spent), abs=0.001)
+    assert still.score(rate) - waving.score(rate) == pytest.approx(
+        0.02 * 0.5 * (trace.ticks - release) * dt * (0.25 - 0.01) / 0.5)
+    standing = win(300, 0.0)  # bends nothing: both bases save all the trace allows
+    assert standing.score(rate) == standing.score(spent)
+    with pytest.raises(ValueError, match="effort_basis"):
+        EvolveConfig(effort_basis="time")
 
 
 def test_a_win_can_be_scored_at_the_gaps_exit():

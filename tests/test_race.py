@@ -190,6 +190,9 @@ ALONE_STORED = dataclasses.replace(RACED, children=2, effort_cost=0.2)
 ALONE_MEAN = dataclasses.replace(ALONE_STORED, children=1, compare="mean", resolution=0.01)
 COARSE = dataclasses.replace(ALONE_MEAN, effort_resolution=0.01)  # the saving to 1 cm too
 ALONE_PAIRED = dataclasses.replace(ALONE_MEAN, compare="paired")  # the replay itself the bar
+# bending priced per second: the ceiling holds (below), but beside these waving parents no game
+# spends the most less their saving before it ends, so none is stopped
+ALONE_RATE = dataclasses.replace(ALONE_MEAN, effort_basis="rate")
 
 
 @pytest.fixture(scope="module")
@@ -219,6 +222,7 @@ def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alo
         if game.outcome == WON:
             assert game.score(ALONE_MEAN) == pytest.approx(ceiling.at(spent), abs=1e-12)
         assert game.score(COARSE) <= game_ceiling(alone, COARSE).at(spent)  # rounded saving
+        assert game.score(ALONE_RATE) <= min(ceilings)  # the saving at its rate
 
 
 def test_both_ceilings_hold_a_win_whose_saving_rounds_up(alone):

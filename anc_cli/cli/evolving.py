@@ -131,6 +131,12 @@ def evolve(
         "--effort-resolution", min=0.0, help="A win's effort gain (--effort-cost times the "
         "bend-seconds saved) is compared to this, m (0: as it is).")]
     = EvolveConfig.effort_resolution,
+    effort_basis: Annotated[str, typer.Option(
+        "--effort-basis", help="What a win's bend-seconds saved count: spent (the most the "
+        "trace allows less those spent: a quicker win saves the time it did not take) or rate "
+        "(the most less the mean |u - 0.5| over all the trace's time after the release: only "
+        "bending less each second saves).")]
+    = EvolveConfig.effort_basis,
     pool_score: Annotated[str, typer.Option(
         "--pool-score", help="Against several traces, a mutant's score: the mean of its "
         "games' scores, the worst (min) or the lower quartile (q25).")]
@@ -214,7 +220,8 @@ PANELS = {  # anc evolve --help, in panels
                "--w3-mutation-size", "--touch-mutation-size", "--touch-patience",
                "--restart-after", "--restart-unwon", "--climb-length", "--strategy",
                "--population", "--sigma0"),
-    "Scoring": ("--win-height", "--effort-cost", "--pool-score"),
+    "Scoring": ("--win-height", "--effort-cost", "--effort-resolution", "--effort-basis",
+                "--pool-score"),
     "Controller extensions": ("--initiator-gene", "--ball-weight", "--touch-gene",
                               "--latch-weight"),
     "Compute": ("--workers", "--scheduler", "--tls-ca-file", "--tls-cert", "--tls-key"),
@@ -264,7 +271,8 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
                   "touch_mutation_size", "touch_patience", "w3_patience", "restart_after",
                   "restart_unwon", "climb_length", "win_height", "effort_cost",
-                  "effort_resolution", "pool_score", "strategy", "population", "sigma0")
+                  "effort_resolution", "effort_basis", "pool_score", "strategy", "population",
+                  "sigma0")
 
 
 def _evolve_config(command: str, **settings: Any) -> EvolveConfig:

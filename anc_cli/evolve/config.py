@@ -16,6 +16,7 @@ from anc_cli.brain.genome import INITIATOR, TOUCH, GeneLayout
 COMPARES = ("mean", "paired", "stored")
 SELECTIONS = ("rise", "fitness")
 WIN_HEIGHTS = ("ball", "exit")
+EFFORT_BASES = ("spent", "rate")  # what a win's effort gain counts (EvolveConfig.effort_basis)
 POOL_SCORES = ("mean", "min", "q25")  # how the games against several partners score together
 STRATEGIES = ("hill", "cma")  # the paper's climber, or CMA-ES
 
@@ -45,6 +46,10 @@ class EvolveConfig:
     # "exit" (the straight robot's top plus the radius), which no tick of flight adds to
     effort_cost: float = 0.0  # a win's gain per bend-second it did not spend, m/s (see score)
     effort_resolution: float = 0.0  # a win's effort gain is compared to this, m (0: as it is)
+    effort_basis: str = "spent"  # the bend-seconds a win saved: those it did not "spend" of
+    # the most the trace allows (a quicker win saves the time it did not take), or at its
+    # "rate", what its mean |u - 0.5| leaves of the most over all the trace's time after the
+    # release (a quicker win saves nothing by being quicker; see Evaluation.score)
     pool_score: str = "mean"  # against several traces: the "mean" of the games' scores, the
     # worst ("min") or the lower quartile ("q25")
     strategy: str = "hill"  # "hill": the paper's mutation-selection climber; "cma": CMA-ES
@@ -99,6 +104,9 @@ class EvolveConfig:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         if self.effort_resolution < 0.0:
             raise ValueError(f"effort_resolution must be >= 0, got {self.effort_resolution}")
+        if self.effort_basis not in EFFORT_BASES:
+            raise ValueError(f"effort_basis must be one of {EFFORT_BASES}, got "
+                             f"{self.effort_basis!r}")
         sizes = (self.mutation_size, self.w3_mutation_size, self.touch_mutation_size)
         if min(sizes) <= 0.0:
             raise ValueError(f"mutation sizes must be positive, got {', '.join(map(str, sizes))}")

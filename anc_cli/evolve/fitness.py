@@ -68,6 +68,8 @@ class Evaluation:
     rise: float  # h_f - h_i, m, unclipped (negative when the ball sank or dropped)
     wave_activity: float = 0.0  # mean |u - 0.5| from the release on (0: straight)
     bending_saved_s: float = 0.0  # bend-seconds not spent (see score), s
+    bend_allowed_s: float = 0.0  # the most bend-seconds the trace allows after the release
+    # (MAX_BEND over all its time after the release), s
     exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
     games: tuple[Evaluation, ...] = ()  # against several partners: each game (pooled)
     raced_out: bool = False  # its games so far showed it cannot be kept (evolve.race): they
@@ -102,6 +104,13 @@ class Evaluation:
         "The plateau, and the price fitted to eight"): to the resolution, such a mutant ties
         its parent.
 
+        With ``cfg.effort_basis="rate"`` the saving is what the game's mean |u - 0.5| leaves
+        of ``MAX_BEND``, over all the trace's time after the release: a win saves by bending
+        less each second and nothing by ending sooner, so a robot that lifts the ball out
+        fast while waving no longer scores as one that waits still for its partner's lift.
+        Either saving is at most the most the trace allows less what the game has bent so
+        far (the race's ceiling, :mod:`anc_cli.evolve.race`, holds for both).
+
         A pooled evaluation scores its games' scores by ``cfg.pool_score``; a raced-out one,
         -inf."""
         if self.raced_out:
@@ -115,8 +124,14 @@ class Evaluation:
         height = to_resolution(height, cfg.resolution)
         if not won:
             return height
-        return height + to_resolution(cfg.effort_cost * self.bending_saved_s,
+        return height + to_resolution(cfg.effort_cost * self.effort_saved_s(cfg),
                                       cfg.effort_resolution)
+
+    def effort_saved_s(self, cfg: EvolveConfig) -> float:
+        """The bend-seconds this game saved on ``cfg.effort_basis``, s (see :meth:`score`)."""
+        if cfg.effort_basis == "rate":
+            return self.bend_allowed_s * (1.0 - self.wave_activity / MAX_BEND)
+        return self.bending_saved_s
 
 
 def to_resolution(height: float, resolution: float) -> float:
@@ -194,14 +209,21 @@ def raced_out(games: list[Evaluation]) -> Evaluation:
                       raced_out=True)
 
 
+def bend_allowed(trace: Trace, result: EpisodeResult) -> float:
+    """The most bend-seconds a game on ``trace`` can spend, s: ``MAX_BEND`` over the trace's
+    time after the release (0 with no release)."""
+    if result.release_tick is None:
+        return 0.0
+    return MAX_BEND * (trace.ticks - result.release_tick) * trace.world.control_dt
+
+
 def bending_saved(trace: Trace, result: EpisodeResult) -> float:
     """Bend-seconds a game did not spend, s: ``MAX_BEND`` over the trace's time after the
     release, less its mean |u - 0.5| over its own ticks after the release times their time."""
     if result.release_tick is None:
         return 0.0
-    dt = trace.world.control_dt
-    most = MAX_BEND * (trace.ticks - result.release_tick) * dt
-    return most - result.wave_activity * (result.ticks - result.release_tick) * dt
+    spent = result.wave_activity * (result.ticks - result.release_tick) * trace.world.control_dt
+    return bend_allowed(trace, result) - spent
 
 
 def play_scored(trace: Trace, controller: Controller, index: int,
@@ -212,4 +234,5 @@ def play_scored(trace: Trace, controller: Controller, index: int,
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
                       bending_saved_s=bending_saved(trace, result),
+                      bend_allowed_s=bend_allowed(trace, result),
                       exit_rise=exit_height(trace.world) - result.release_height)

@@ -20,7 +20,9 @@ moves with the parent's replay in the same generation).
 
 Against one partner there is one game a mutant, and the race is within it
 (:class:`GameCeiling`): a game in play can score at most the exit's rise plus the effort
-saving of bending no more from now on, and what it has bent since the release is spent. Once
+saving of bending no more from now on, and what it has bent since the release is spent. On
+either effort basis (``EvolveConfig.effort_basis``): at its rate, a game's mean bending times
+the trace's time after the release is at least what it has bent so far. Once
 that is below the bar the game is stopped where it stands. The bar is the parent's stored
 score, known when the game starts, or (``compare="mean"``) the mean of the parent's replays
 with this generation's, known once that replay has ended (:class:`GameRace`), or
