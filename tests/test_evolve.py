@@ -253,7 +253,7 @@ def test_at_its_rate_a_win_saves_by_bending_less_each_second_not_by_ending_soone
                              release_tick=release, release_height=0.9, final_height=1.7,
                              max_height=1.7, wave_activity=wave)
         return dataclasses.replace(won(0, 0.8, bending_saved(trace, game), wave),
-                                   bend_allowed_s=bend_allowed(trace, game))
+                                   bend_allowed_s=bend_allowed(trace, game.release_tick))
 
     spent = EvolveConfig(effort_cost=0.02)
     rate = dataclasses.replace(spent, effort_basis="rate")

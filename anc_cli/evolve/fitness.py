@@ -209,12 +209,13 @@ def raced_out(games: list[Evaluation]) -> Evaluation:
                       raced_out=True)
 
 
-def bend_allowed(trace: Trace, result: EpisodeResult) -> float:
-    """The most bend-seconds a game on ``trace`` can spend, s: ``MAX_BEND`` over the trace's
-    time after the release (0 with no release)."""
-    if result.release_tick is None:
+def bend_allowed(trace: Trace, release_tick: int | None) -> float:
+    """The most bend-seconds a game on ``trace`` released at ``release_tick`` can spend, s:
+    ``MAX_BEND`` over the trace's time after the release (0 with no release). The race's
+    ceilings and the scores take it from here alike (:mod:`anc_cli.evolve.race`)."""
+    if release_tick is None:
         return 0.0
-    return MAX_BEND * (trace.ticks - result.release_tick) * trace.world.control_dt
+    return MAX_BEND * max(0, trace.ticks - release_tick) * trace.world.control_dt
 
 
 def bending_saved(trace: Trace, result: EpisodeResult) -> float:
@@ -223,7 +224,7 @@ def bending_saved(trace: Trace, result: EpisodeResult) -> float:
     if result.release_tick is None:
         return 0.0
     spent = result.wave_activity * (result.ticks - result.release_tick) * trace.world.control_dt
-    return bend_allowed(trace, result) - spent
+    return bend_allowed(trace, result.release_tick) - spent
 
 
 def play_scored(trace: Trace, controller: Controller, index: int,
@@ -234,5 +235,5 @@ def play_scored(trace: Trace, controller: Controller, index: int,
     return Evaluation(index=index, fitness=result.fitness, outcome=result.outcome,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
                       bending_saved_s=bending_saved(trace, result),
-                      bend_allowed_s=bend_allowed(trace, result),
+                      bend_allowed_s=bend_allowed(trace, result.release_tick),
                       exit_rise=exit_height(trace.world) - result.release_height)

@@ -36,7 +36,13 @@ from dataclasses import dataclass
 
 from anc_cli.evolve.climber import generation_bar, replayed_score
 from anc_cli.evolve.config import EvolveConfig
-from anc_cli.evolve.fitness import MAX_BEND, Evaluation, Problem, pool_score, to_resolution
+from anc_cli.evolve.fitness import (
+    Evaluation,
+    Problem,
+    bend_allowed,
+    pool_score,
+    to_resolution,
+)
 from anc_cli.sim.game import exit_height
 from anc_cli.sim.trace import Trace
 
@@ -59,11 +65,8 @@ def score_ceiling(trace: Trace, cfg: EvolveConfig) -> float:
 
 def _exit_rise_and_most_bend(trace: Trace) -> tuple[float, float]:
     """The gap's exit above the ball's start, m, and the bend-seconds the trace allows after
-    its release (``MAX_BEND`` all the time; 0 with no release)."""
-    exit_rise = exit_height(trace.world) - trace.ball_start[1]
-    if trace.release_tick is None:
-        return exit_rise, 0.0
-    return exit_rise, MAX_BEND * max(0, trace.ticks - trace.release_tick) * trace.world.control_dt
+    its release (:func:`anc_cli.evolve.fitness.bend_allowed`, as a game is scored)."""
+    return exit_height(trace.world) - trace.ball_start[1], bend_allowed(trace, trace.release_tick)
 
 
 def most_score(problem: Problem, cfg: EvolveConfig) -> float | None:
