@@ -9,7 +9,7 @@ import pytest
 
 from anc_cli.config import WorldConfig
 from anc_cli.sim.wall import HumanAction, foot_force
-from anc_cli.sim.waveform import bump, wave_table
+from anc_cli.sim.waveform import bump, lean, wave_table
 from anc_cli.sim.world import World
 
 CFG = WorldConfig()
@@ -143,6 +143,19 @@ def test_bump_targets_sum_to_zero_so_the_chain_above_stands_straight():
         targets = bump(CFG.n_joints, center, CFG.wave_joints)
         assert np.abs(targets).max() <= 1.0
         assert abs(targets.sum()) < 1e-12
+
+
+def test_bump_is_the_clipped_differences_of_its_leans_to_the_bit():
+    # bump works joint by joint in Python floats for speed; its definition is lean's numpy
+    # form, and the golden wave weights and every recorded game were made with that form
+    rng = np.random.default_rng(7)
+    centres = np.concatenate([rng.uniform(-4.0, 26.0, 3000), np.arange(-32, 208) / 8.0])
+    for n, length in ((CFG.n_joints, CFG.wave_joints), (CFG.wall_joints, CFG.bulge_joints),
+                      (16, 6.0), (20, 5.0)):
+        for center in centres:
+            leans = lean(np.arange(n) + 0.5 - center, length)
+            defined = np.clip(np.diff(leans, prepend=0.0), -1.0, 1.0)
+            assert bump(n, float(center), length).tobytes() == defined.tobytes(), (n, center)
 
 
 def test_ball_is_held_until_released():

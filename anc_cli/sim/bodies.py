@@ -8,7 +8,9 @@ bends the segment above the joint toward the partner.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import pymunk
@@ -31,6 +33,10 @@ _GET_POSITION = _chipmunk.cpBodyGetPosition
 # and GearJoint.phase's: a changed posture writes 16 phases, and pymunk's attribute hook and
 # property around each made them 10.2 us, not 7.3 (tests/test_world.py checks them)
 _SET_PHASE = _chipmunk.cpGearJointSetPhase
+# and Space.step's: a tick is 12 steps, and pymunk's Python around each (the lock, the lists
+# of things to add, remove and call back after a step, all empty in our worlds) cost some
+# 4 us of the 40 a step takes
+_STEP = _chipmunk.cpSpaceStep
 
 
 @dataclass
@@ -91,6 +97,17 @@ def new_space(cfg: WorldConfig) -> pymunk.Space:
     space.iterations = cfg.iterations
     space.collision_slop = cfg.collision_slop
     return space
+
+
+def raw_stepper(space: pymunk.Space) -> Callable[[float], None]:
+    """``space.step`` as chipmunk's own call: ``step(dt)`` advances ``space`` by dt seconds
+    as ``space.step(dt)`` does, to the bit. For a space with no collision handlers or
+    post-step callbacks, to which nothing is added or from which nothing is removed while it
+    steps (ours: the ball's pin is removed between steps, where pymunk removes it at once).
+    pymunk's checks of the bodies added since its last step (their masses) are made here,
+    by its own step of 0 s, which chipmunk does not advance."""
+    space.step(0.0)
+    return partial(_STEP, space._space)  # the cpSpace pymunk steps (its owner: cffi)
 
 
 def add_arena(space: pymunk.Space, cfg: WorldConfig) -> None:

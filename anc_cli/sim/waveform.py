@@ -27,9 +27,23 @@ def lean(offset: np.ndarray, length: float) -> np.ndarray:
 
 
 def bump(n_joints: int, center: float, length: float) -> np.ndarray:
-    """Joint targets in [-1, 1] (units of alpha), shape (n_joints,), for a bump at ``center``."""
-    leans = lean(np.arange(n_joints) + 0.5 - center, length)
-    return np.clip(np.diff(leans, prepend=0.0), -1.0, 1.0)
+    """Joint targets in [-1, 1] (units of alpha), shape (n_joints,), for a bump at ``center``:
+    ``clip(diff(lean(arange(n) + 0.5 - center, length), prepend=0), -1, 1)``, the same doubles
+    (a test holds them equal), worked one joint at a time in Python floats because the wall
+    asks for a bump every tick its bulge moves, and a dozen numpy calls on 20 numbers cost
+    several times these few float operations."""
+    half = 2.0 * (length / 4.0)  # lean's 2 * quarter
+    targets, below = [], 0.0  # the lean of the segment below joint j (0 under joint 0)
+    for joint in range(n_joints):
+        x = (joint + 0.5) - center
+        if abs(x) < half:
+            here = min(x + half, -x) if x < 0.0 else -min(x, half - x)
+        else:
+            here = 0.0
+        step = here - below
+        targets.append(-1.0 if step < -1.0 else 1.0 if step > 1.0 else step)
+        below = here
+    return np.array(targets)
 
 
 def wave_center(position: int, length: float) -> float:

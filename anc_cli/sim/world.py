@@ -28,6 +28,7 @@ from anc_cli.sim.bodies import (
     add_wall,
     hold,
     new_space,
+    raw_stepper,
 )
 from anc_cli.sim.sensors import local_offsets, readings_of, sensor_points
 from anc_cli.sim.wall import (
@@ -75,6 +76,7 @@ class World:
         self.outcome: str | None = None
         self._alpha = math.radians(cfg.alpha_deg)
         self._dt = cfg.control_dt / cfg.substeps
+        self._step = raw_stepper(self.space)  # space.step, to the bit, without pymunk's wrapper
         self._sensor_offsets = local_offsets(cfg, self.robot.facing)
         # every chain segment and the ball, read in one batch call once a tick (_all_poses)
         self._reader = PoseReader(self.space, [*self.robot.segments, *self.wall.segments,
@@ -106,7 +108,7 @@ class World:
         if base_vx != self._base_vx:
             foot.base.velocity = (base_vx, 0.0)
             self._base_vx = base_vx
-        step, dt, push = self.space.step, self._dt, foot.push_damped
+        step, dt, push = self._step, self._dt, foot.push_damped
         force, damping = -self.cfg.foot_force, self.cfg.foot_damping  # foot_force's terms
         for _ in range(self.cfg.substeps):
             push(force, damping, base_vx)  # foot_force(foot.velocity_x(), base_vx, cfg)
