@@ -153,6 +153,47 @@ def test_the_parent_is_replayed_and_mutants_must_reach_its_mean():
         EvolveConfig(compare="never")
 
 
+def test_a_replayed_parent_at_the_most_is_kept_until_its_replays_confirm_or_lower_it():
+    """until_unbeatable with the parent replayed: a mutant can only tie a parent at the most
+    any chromosome scores, so it does not replace it (a tie kept would start the parent's mean
+    again from one draw, and no run would ever confirm one); the run ends once 3 replays
+    average the most. A replay that scores less lowers the mean, and a tie is kept again."""
+    cfg = EvolveConfig(compare="mean")
+    most = 0.9
+    state = ClimbState.start(np.zeros(4), result(0, most), cfg)
+    climber = HillClimber(cfg, state, 0, np.full(4, cfg.mutation_size), most=most)
+    stop = StopRule(until_unbeatable=True, most=most)
+    assert not stop.reasons(state, 0.0, replays_parent=True)  # one draw: not yet
+    assert not climber.tell(climber.ask(), [result(1, most), result(1, most)])
+    assert state.parent_index == 0 and state.parent_samples == 2
+    assert not stop.reasons(state, 0.0, replays_parent=True)
+    assert not climber.tell(climber.ask(), [result(2, most), result(2, most)])
+    assert state.parent_index == 0 and state.parent_samples == 3
+    assert stop.reasons(state, 0.0, replays_parent=True) == [
+        "score 0.90000 over 3 replays is the most any chromosome can score"]
+    # a replay below the most brings the mean down: the tie beside it replaces the parent
+    assert climber.tell(climber.ask(), [result(3, most), result(3, 0.5)])
+    assert state.parent_index == 3 and state.parent_samples == 1
+    # without the bound (no until_unbeatable) a tie replaces a parent at the most, as always
+    state = ClimbState.start(np.zeros(4), result(0, most), cfg)
+    unbounded = make_climber(cfg, state)
+    assert unbounded.tell(unbounded.ask(), [result(1, most), result(1, most)])
+    assert state.parent_index == 1 and state.parent_samples == 1
+
+
+def test_a_mean_of_replays_at_the_most_is_at_it_to_a_nanometre():
+    """The running mean of equal scores can miss them by an ulp (0.1 three times averages
+    0.10000000000000002): with the parent replayed the stop rule allows AT_MOST_M for it; a
+    stored score must reach the most to the bit."""
+    assert (2 * 0.1 + 0.1) / 3 != 0.1
+    state = ClimbState(np.zeros(2), 0.1, 0, parent_score=0.1 - 1e-12, parent_samples=3)
+    assert StopRule(until_unbeatable=True, most=0.1).reasons(state, 0.0, replays_parent=True)
+    assert not StopRule(until_unbeatable=True, most=0.1).reasons(state, 0.0)
+    state.parent_score = 0.1 - 1e-8
+    assert not StopRule(until_unbeatable=True, most=0.1).reasons(state, 0.0,
+                                                                  replays_parent=True)
+
+
 def test_paired_mutants_face_the_parents_replay_on_their_own_draw():
     """--compare paired: the parent is replayed as with mean, on the generation's noise, but
     its mutants face that replay, not the mean. A draw that drops the parent's ball then

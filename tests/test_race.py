@@ -319,6 +319,30 @@ def test_a_run_ends_once_its_parent_scores_the_most_any_can(busy):
     assert max(went_on.history_score) == most == went_on.parent_score
 
 
+def test_with_the_parent_replayed_a_run_ends_once_three_replays_score_the_most(busy):
+    """Under --compare mean a parent at the most is kept, not replaced by the mutants that tie
+    it, so its replays build its mean: the run ends once 3 of them (its own draw and two
+    replays) average the most, two generations in. Without the bound, each tie replaces the
+    parent and starts its mean again from one draw."""
+    cfg = dataclasses.replace(PARTNERS, compare="mean", restart_unwon=0)
+    most = most_score(busy, cfg)
+    runs = {}
+    for until in (True, False):
+        genes = stander(busy)
+        state = ClimbState.start(genes, evaluate(busy, genes, 0), cfg)
+        climber = HillClimber(cfg, state, 3, cfg.widths(layout_of(busy)),
+                              cfg.grows(layout_of(busy)), genes, most if until else None)
+        with Evaluator(busy, 1) as evaluator:
+            runs[until] = run(climber, evaluator, StopRule(evaluations=4, until_unbeatable=until,
+                                                           most=most)), state
+    (fired, held), (spent, went_on) = runs[True], runs[False]
+    assert held.evaluations == 2 and held.accepted == 0 and held.parent_samples == 3
+    assert fired == [f"score {held.parent_score:.5f} over 3 replays is the most any "
+                     "chromosome can score"]
+    assert spent == ["evaluations 4 >= 4"] and went_on.accepted == 4
+    assert went_on.parent_samples == 1 and went_on.parent_score == most
+
+
 def test_until_unbeatable_needs_wins_scored_at_the_exit(busy, runner, short_trace, tmp_path):
     request = EvolveRequest(traces=(short_trace,), weights_dir=GOLDEN, out=tmp_path / "x.h5",
                             stop=StopRule(evaluations=3, until_unbeatable=True))

@@ -66,7 +66,9 @@ def evolve(
     until_unbeatable: Annotated[bool, typer.Option(
         "--until-unbeatable", help="Also stop once the parent scores the most any chromosome "
         "can (every game won, none bent in: a robot that stands straight while its partners "
-        "lift): from there mutants only tie it. Beside a budget; needs --win-height exit.")]
+        "lift): from there mutants only tie it (with --compare mean: the mean of at least 3 "
+        "replays of it, the parent kept meanwhile). Beside a budget; needs --win-height "
+        "exit.")]
     = False,
     seed: SeedOption = 0,
     workers: Annotated[int, typer.Option("--workers", min=1,

@@ -65,6 +65,18 @@ def replayed_score(score: float, samples: int, replays: Sequence[Evaluation],
     return score, samples
 
 
+AT_MOST_M = 1e-9  # a replayed parent's mean within this of the most is at it, m (a nanometre:
+# far below any resolution; the running mean of n equal scores can miss them by an ulp)
+
+
+def at_most(score: float, most: float | None, replays_parent: bool) -> bool:
+    """Whether a parent's ``score`` (m) is ``most``, the most any chromosome can score: to the
+    bit for a stored score, to :data:`AT_MOST_M` for the mean of replays."""
+    if most is None:
+        return False
+    return score >= most - AT_MOST_M if replays_parent else score >= most
+
+
 def generation_bar(score: float, replays: Sequence[Evaluation], cfg: EvolveConfig) -> float:
     """What a generation's mutants must reach, m, given the parent's ``score`` with this
     generation's replays in (:func:`replayed_score`): that score, or (``compare="paired"``)
@@ -284,17 +296,21 @@ class HillClimber:
 
     def __init__(self, cfg: EvolveConfig, state: ClimbState, seed: int,
                  widths: np.ndarray, grows: np.ndarray | None = None,
-                 initial: np.ndarray | None = None) -> None:
+                 initial: np.ndarray | None = None, most: float | None = None) -> None:
         """``widths``: each gene's half-width (:meth:`EvolveConfig.widths`); ``grows``: the
         genes whose step widens while the climber stalls (:meth:`EvolveConfig.grows`);
-        ``initial``: where each climb starts (needed when the run restarts)."""
+        ``initial``: where each climb starts (needed when the run restarts); ``most``: the
+        most any chromosome can score, m (a run ``until_unbeatable``): with the parent
+        replayed, a parent whose replays average it is kept, since a mutant can only tie it,
+        and its replays then confirm it (:class:`anc_cli.evolve.stop.StopRule`) or bring it
+        down, where a tie accepted would start its mean again from one draw."""
         if widths.shape != state.parent.shape:
             raise ValueError(f"mutation widths of shape {widths.shape} for a chromosome of "
                              f"shape {state.parent.shape}")
         if cfg.restarts and initial is None:
             raise ValueError("a run that restarts needs its initial chromosome")
         self.cfg, self.state, self.seed, self.widths = cfg, state, seed, widths
-        self.grows, self.initial = grows, initial
+        self.grows, self.initial, self.most = grows, initial, most
 
     def ask(self, ahead: int = 0) -> list[Candidate]:
         """Generation ``ahead`` after the current one, from the current parent: its mutants,
@@ -323,7 +339,8 @@ class HillClimber:
         best = max(range(len(results)), key=lambda k: (results[k].score(self.cfg), -k))
         state.evaluations += len(results)
         score = results[best].score(self.cfg)
-        changed = score >= bar
+        held = self.cfg.replays_parent and at_most(state.parent_score, self.most, True)
+        changed = score >= bar and not held
         if changed:
             state.accept(candidates[best], results[best], score, self.cfg)
         if self.cfg.restarts and self._climb_over():

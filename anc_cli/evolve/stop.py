@@ -7,6 +7,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from anc_cli.evolve.climber import at_most
+
 if TYPE_CHECKING:
     from anc_cli.evolve.climber import ClimbState
 
@@ -19,7 +21,12 @@ class StopRule:
     can score against the run's partners (:func:`anc_cli.evolve.race.most_score`, which the
     stage fills in from the problem): no mutant can then score more, only tie, and a run that goes
     on just drifts among ties (pycma's ``ftarget``, with the target the score's own bound).
-    A run so stopped is the start of the run that is not, every dataset the same."""
+    With the parent replayed, as for ``target``, the mean of at least ``confirm`` replays must
+    be the most (to :data:`anc_cli.evolve.climber.AT_MOST_M`: a running mean of equal scores
+    drifts by an ulp): one draw on which a robot happened not to bend is not enough, and the
+    climber keeps a parent at the most until its replays confirm it or bring it down
+    (:class:`anc_cli.evolve.climber.HillClimber`'s ``most``). A run so stopped is the start
+    of the run that is not, every dataset the same, where the parent is not replayed."""
 
     accepted: int | None = None
     evaluations: int | None = None
@@ -47,8 +54,12 @@ class StopRule:
                              f"{state.parent_score:.4f} >= target {self.target}")
         elif self.target is not None and state.parent_fitness >= self.target:
             fired.append(f"fitness {state.parent_fitness:.4f} >= target {self.target}")
-        if self.until_unbeatable and self.most is not None and state.parent_score >= self.most:
-            fired.append(f"score {state.parent_score:.5f} is the most any chromosome can score")
+        if self.until_unbeatable and self.most is not None and \
+                at_most(state.parent_score, self.most, replays_parent) and \
+                (not replays_parent or state.parent_samples >= self.confirm):
+            confirmed = f" over {state.parent_samples} replays" if replays_parent else ""
+            fired.append(f"score {state.parent_score:.5f}{confirmed} is the most any "
+                         "chromosome can score")
         return fired
 
     def is_set(self) -> bool:

@@ -152,7 +152,7 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
         kept.append(done)
 
     with _evaluator(problem, request, client, cluster_workers, warnings) as evaluator:
-        climber = _strategy(request, state, initial, layout)
+        climber = _strategy(request, state, initial, layout, stop.most)
         run(climber, evaluator, stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
@@ -176,8 +176,9 @@ def stop_rule(request: EvolveRequest, problem: Problem) -> StopRule:
 
 
 def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
-              layout: GeneLayout) -> Strategy:
-    """The paper's hill climber, or CMA-ES (rebuilt from the stored scores on a resume)."""
+              layout: GeneLayout, most: float | None = None) -> Strategy:
+    """The paper's hill climber (``most``: the stop rule's bound, with ``until_unbeatable``),
+    or CMA-ES (rebuilt from the stored scores on a resume)."""
     cfg = request.evolve
     if cfg.strategy == "cma":
         from anc_cli.evolve.cmaes import CMAStrategy  # pycma: only for the runs that use it
@@ -187,7 +188,7 @@ def _strategy(request: EvolveRequest, state: ClimbState, initial: np.ndarray,
         except ValueError as err:
             raise ArtefactError(request.out, f"cannot be resumed: {err}") from None
     return HillClimber(cfg, state, request.seed, cfg.widths(layout), cfg.grows(layout),
-                       initial)
+                       initial, most)
 
 
 @contextmanager
