@@ -99,8 +99,32 @@ def test_a_run_of_one_climb_is_the_run_it_always_was():
     assert state.best().index == 2 and np.array_equal(state.best().genes, state.parent)
 
 
-def test_restarts_need_the_hill_climber_with_stored_scores():
-    for bad in ({"restart_after": 5, "compare": "mean"}, {"climb_length": 5, "strategy": "cma"},
+def test_with_the_parent_replayed_climbs_are_ranked_by_the_mean_of_their_replays():
+    """--compare mean --climb-length 2: the first climb's parent (mutant 1, 0.6 on its own
+    draw) averages 0.4 with its replay when its climb ends, and that mean, with its two
+    samples, is what the next climb's parent must beat: mutant 3's 0.5 is the best, though
+    below the 0.6 the first had when it was kept; its replay brings it to 0.3, and the first
+    climb's parent is the best again."""
+    cfg = EvolveConfig(compare="mean", climb_length=2)
+    initial = np.arange(GENES, dtype=float)
+    state = ClimbState.start(initial, result(0, 0.0), cfg)
+    climber = HillClimber(cfg, state, 2, np.full(GENES, 0.1), initial=initial)
+    told = [(0.6, 0.0), (-1.0, 0.2), (0.5, 0.0), (-1.0, 0.1)]  # (mutant, parent's replay)
+    bests = []
+    for mutant, replay in told:
+        batch = climber.ask()
+        assert [c.parent for c in batch] == [False, True]
+        climber.tell(batch, [result(batch[0].index, mutant), result(batch[1].index, replay)])
+        best = state.best()
+        bests.append((best.index, round(best.score, 9), best.samples))
+    assert state.history_climb == [0, 0, 1, 1, 2]  # restarts after mutants 2 and 4
+    assert bests == [(1, 0.6, 1), (1, 0.4, 2), (3, 0.5, 1), (1, 0.4, 2)]
+    assert (state.champion_at, state.champion_score, state.champion_samples) == (1, 0.4, 2)
+
+
+def test_restarts_need_the_hill_climber_with_stored_or_mean_scores():
+    EvolveConfig(restart_after=5, compare="mean")
+    for bad in ({"restart_after": 5, "compare": "paired"}, {"climb_length": 5, "strategy": "cma"},
                 {"restart_after": -1}):
         with pytest.raises(ValueError):
             EvolveConfig(**bad)
@@ -127,5 +151,33 @@ def test_restarts_resume_on_two_workers_to_the_serial_run_and_replay(runner, sho
     every_entry_replays(runner, serial, len(climbs))
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "x.h5",
                                                          "--evaluations", "2", "--compare",
-                                                         "mean", "--climb-length", "3")))
+                                                         "paired", "--climb-length", "3")))
     assert "restarts" in line and not (tmp_path / "x.h5").exists()
+
+
+def test_restarts_with_the_parent_replayed_resume_to_the_serial_run_and_replay(runner,
+                                                                              short_trace,
+                                                                              tmp_path):
+    """--compare mean with restarts: the checkpoint keeps an ended climb's parent with the
+    mean of its replays and the parent under way's replays (seed 2 stops its first leg with
+    them at 2 and 3), and a run resumed from it on two workers ends where one serial leg
+    does; every entry replays."""
+    options = ["--seed", "2", "--compare", "mean", "--climb-length", "4"]
+    legs, serial = tmp_path / "legs.h5", tmp_path / "serial.h5"
+    summaries = []
+    for out, budget, more in ((legs, 6, ["--workers", "2"]),
+                              (legs, 14, ["--workers", "2", "--resume"]),
+                              (serial, 14, ["--workers", "1"])):
+        result = runner.invoke(app, evolve_args(short_trace, out, "--evaluations", str(budget),
+                                                *options, *more))
+        assert result.exit_code == 0, result.output
+        summaries.append(json.loads(result.stdout))
+        if budget == 6:
+            checkpoint = read_evolution(legs).state
+            assert (checkpoint.champion_samples, checkpoint.parent_samples) == (2, 3)
+            assert checkpoint.champion_score != checkpoint.history_score[checkpoint.champion_at]
+    assert same_run(legs, serial)
+    state = read_evolution(serial).state
+    assert summaries[2]["climbs"] == state.history_climb[-1] + 1 >= 3, "the test needs restarts"
+    assert summaries[2]["best_index"] == state.best().index
+    every_entry_replays(runner, serial, len(state.history_climb))

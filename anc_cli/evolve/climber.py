@@ -32,6 +32,7 @@ replayed exactly from its index.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Protocol
@@ -178,6 +179,9 @@ class ClimbState:
     # empty in a run of one climb
     champion: np.ndarray | None = None  # the best parent of the climbs ended so far
     champion_at: int = -1  # its entry in the history
+    champion_score: float = -math.inf  # its score when its climb ended (stored, or the mean
+    # of its replays) and the replays that averages
+    champion_samples: int = 1
 
     @property
     def climb(self) -> int:
@@ -194,20 +198,21 @@ class ClimbState:
         """The run's result so far: the climb under way's parent, unless an ended climb's
         scored more (a tie keeps the earlier)."""
         here = len(self.history_evaluation) - 1
-        if self.champion is not None and \
-                self.history_score[self.champion_at] >= self.parent_score:
+        if self.champion is not None and self.champion_score >= self.parent_score:
             return Best(self.champion, self.champion_at, self.history_evaluation[
                 self.champion_at], self.history_fitness[self.champion_at],
-                self.history_score[self.champion_at], 1)
+                self.champion_score, self.champion_samples)
         return Best(self.parent, here, self.parent_index, self.parent_fitness,
                     self.parent_score, self.parent_samples)
 
     def restart(self, initial: np.ndarray) -> None:
-        """End the climb under way (its parent kept if it is the best so far) and start the
-        next from ``initial``, which is evaluation 0: its entry copies the first."""
+        """End the climb under way (its parent kept if it is the best so far, with its score:
+        the stored one, or the mean of its replays) and start the next from ``initial``,
+        which is evaluation 0: its entry copies the first."""
         best = self.best()
         if best.at != self.champion_at:
             self.champion, self.champion_at = best.genes, best.at
+            self.champion_score, self.champion_samples = best.score, best.samples
         if not self.history_climb:
             self.history_climb = [0] * len(self.history_evaluation)
         climb = self.climb + 1

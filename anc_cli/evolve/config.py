@@ -97,9 +97,10 @@ class EvolveConfig:
             raise ValueError(f"restart_after, restart_unwon and climb_length must be >= 0, "
                              f"got {self.restart_after}, {self.restart_unwon} and "
                              f"{self.climb_length}")
-        if self.restarts and (self.strategy != "hill" or self.compare != "stored"):
-            raise ValueError("restarts rank the climbs by their parents' stored scores: they "
-                             "are for the hill climber with --compare stored")
+        if self.restarts and (self.strategy != "hill" or self.compare == "paired"):
+            raise ValueError("restarts rank the climbs by their parents' scores (stored, or "
+                             "the mean of their replays): they are for the hill climber "
+                             "with --compare stored or mean")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
         if self.effort_resolution < 0.0:

@@ -119,7 +119,11 @@ def write_evolution(path: os.PathLike | str, state: ClimbState, initial: np.ndar
             "elapsed_s": elapsed_s, "done": done}
     if state.history_climb:
         meta.update(parent_fitness=state.parent_fitness, parent_index=state.parent_index,
-                    parent_score=state.parent_score, champion_at=state.champion_at)
+                    parent_score=state.parent_score, parent_samples=state.parent_samples,
+                    champion_at=state.champion_at)
+        if state.champion is not None:
+            meta.update(champion_score=state.champion_score,
+                        champion_samples=state.champion_samples)
     return write_artefact(path, EVOLUTION.kind, datasets, config=config, seed=seed,
                           inputs=inputs, meta=meta, summary=summary)
 
@@ -157,14 +161,14 @@ def _history_games(artefact, outcomes: list[str], scores: list[float]
 
 
 def _read_climbs(artefact, state: ClimbState) -> None:
-    """A run that restarted: the climb under way's parent (``best`` may be an ended climb's),
-    each entry's climb and the best of the ended climbs."""
+    """A run that restarted: the climb under way's parent (``best`` may be an ended climb's)
+    and its replays, each entry's climb and the best of the ended climbs, with its score."""
     meta = artefact.meta
     state.history_climb = [int(v) for v in artefact["history/climb"]]
     state.parent = np.asarray(artefact["parent"], dtype=float)
     state.parent_fitness = float(meta["parent_fitness"])
     state.parent_index, state.parent_score = int(meta["parent_index"]), float(meta["parent_score"])
-    state.parent_samples = 1
+    state.parent_samples = int(meta.get("parent_samples", 1))
     state.champion_at = int(meta["champion_at"])
     if "champion" in artefact:
         state.champion = np.asarray(artefact["champion"], dtype=float)
@@ -172,6 +176,10 @@ def _read_climbs(artefact, state: ClimbState) -> None:
             (state.champion is None) != (state.champion_at < 0) or \
             state.champion_at >= len(state.history_evaluation):
         raise ValueError("history/climb, champion and the history do not agree")
+    if state.champion is not None:  # (a run made before the mean: its entry's stored score)
+        state.champion_score = float(meta.get("champion_score",
+                                              state.history_score[state.champion_at]))
+        state.champion_samples = int(meta.get("champion_samples", 1))
 
 
 def read_evolution(path: os.PathLike | str) -> EvolutionRecord:
