@@ -35,6 +35,7 @@ from anc_cli.evolve.fitness import (
     bending_saved,
     evaluate,
     evaluate_fresh,
+    played_after_release,
 )
 from anc_cli.evolve.stop import StopRule
 from anc_cli.seeding import run_stream
@@ -312,6 +313,43 @@ def test_at_its_rate_a_win_saves_by_bending_less_each_second_not_by_ending_soone
     assert standing.score(rate) == standing.score(spent)
     with pytest.raises(ValueError, match="effort_basis"):
         EvolveConfig(effort_basis="time")
+
+
+def test_a_clock_prices_a_wins_time_so_at_its_rate_the_sooner_of_two_wins_ranks_first():
+    """--effort-clock K: a win also spends K bend-seconds a second from the release to its
+    end. At its rate two wins that bend alike then rank by how soon they end, by exactly K
+    times the seconds between them, and a slow win that bends a little less (luck, under
+    the stored score) no longer outranks a sure fast one; a still robot that waits for its
+    partner still outranks one that waves the ball out sooner while the clock costs less than
+    the wave. Games not won gain nothing, so the clock does not touch them."""
+    trace = read_trace(ROOT / "traces" / "high.h5")
+    release, dt = trace.release_tick, trace.world.control_dt
+    after = (trace.ticks - release) * dt  # the trace's time after the release, s
+
+    def win(ticks_after_release: int, wave: float) -> Evaluation:
+        game = EpisodeResult(outcome="won", ticks=release + ticks_after_release,
+                             release_tick=release, release_height=0.9, final_height=1.7,
+                             max_height=1.7, wave_activity=wave)
+        return dataclasses.replace(won(0, 0.8, bending_saved(trace, game), wave),
+                                   bend_allowed_s=bend_allowed(trace, game.release_tick),
+                                   played_s=played_after_release(trace, game))
+
+    rate = EvolveConfig(effort_cost=0.02, effort_basis="rate")
+    clock = dataclasses.replace(rate, effort_clock=0.3)
+    fast, slow = win(150, 0.25), win(600, 0.25)
+    assert fast.score(rate) == slow.score(rate)
+    assert fast.score(clock) - slow.score(clock) == pytest.approx(0.02 * 0.3 * 450 * dt)
+    sure, lucky = win(245, 0.239), win(586, 0.197)  # seed 1's two low winners (docs/sweeps.md)
+    assert lucky.score(rate) > sure.score(rate) and sure.score(clock) > lucky.score(clock)
+    still, waving = win(592, 0.0), win(157, 0.268)  # the busy human's lift; a fast wave
+    assert still.score(clock) > waving.score(clock)
+    assert still.effort_saved_s(clock) == pytest.approx(0.5 * after - 0.3 * 592 * dt)
+    lost = result(1, 0.5)
+    assert lost.score(clock) == lost.score(rate) == 0.5
+    assert win(150, 0.25).score(dataclasses.replace(rate, effort_clock=0.0)) == \
+        fast.score(rate)
+    with pytest.raises(ValueError, match="effort_clock"):
+        EvolveConfig(effort_clock=-0.1)
 
 
 def test_a_win_can_be_scored_at_the_gaps_exit():

@@ -193,6 +193,7 @@ ALONE_PAIRED = dataclasses.replace(ALONE_MEAN, compare="paired")  # the replay i
 # bending priced per second: the ceiling holds (below), but beside these waving parents no game
 # spends the most less their saving before it ends, so none is stopped
 ALONE_RATE = dataclasses.replace(ALONE_MEAN, effort_basis="rate")
+ALONE_CLOCK = dataclasses.replace(ALONE_RATE, effort_clock=0.3)  # a price on a win's time too
 
 
 @pytest.fixture(scope="module")
@@ -223,6 +224,9 @@ def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alo
             assert game.score(ALONE_MEAN) == pytest.approx(ceiling.at(spent), abs=1e-12)
         assert game.score(COARSE) <= game_ceiling(alone, COARSE).at(spent)  # rounded saving
         assert game.score(ALONE_RATE) <= min(ceilings)  # the saving at its rate
+        assert game.score(ALONE_CLOCK) <= min(ceilings)  # and less a price on its time
+        if game.outcome == WON:  # which a won game played after its release
+            assert game.score(ALONE_CLOCK) < game.score(ALONE_RATE)
 
 
 def test_both_ceilings_hold_a_win_whose_saving_rounds_up(alone):

@@ -139,6 +139,11 @@ def evolve(
         "(the most less the mean |u - 0.5| over all the trace's time after the release: only "
         "bending less each second saves).")]
     = EvolveConfig.effort_basis,
+    effort_clock: Annotated[float, typer.Option(
+        "--effort-clock", min=0.0, help="A won game also spends this many bend-seconds each "
+        "second from the release to its end (a price on its time, beside either basis; 0: "
+        "none).")]
+    = EvolveConfig.effort_clock,
     pool_score: Annotated[str, typer.Option(
         "--pool-score", help="Against several traces, a mutant's score: the mean of its "
         "games' scores, the worst (min) or the lower quartile (q25).")]
@@ -223,7 +228,7 @@ PANELS = {  # anc evolve --help, in panels
                "--restart-after", "--restart-unwon", "--climb-length", "--strategy",
                "--population", "--sigma0"),
     "Scoring": ("--win-height", "--effort-cost", "--effort-resolution", "--effort-basis",
-                "--pool-score"),
+                "--effort-clock", "--pool-score"),
     "Controller extensions": ("--initiator-gene", "--ball-weight", "--touch-gene",
                               "--latch-weight"),
     "Compute": ("--workers", "--scheduler", "--tls-ca-file", "--tls-cert", "--tls-key"),
@@ -273,8 +278,8 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
 EVOLVE_OPTIONS = ("children", "compare", "resolution", "mutation_size", "w3_mutation_size",
                   "touch_mutation_size", "touch_patience", "w3_patience", "restart_after",
                   "restart_unwon", "climb_length", "win_height", "effort_cost",
-                  "effort_resolution", "effort_basis", "pool_score", "strategy", "population",
-                  "sigma0")
+                  "effort_resolution", "effort_basis", "effort_clock", "pool_score",
+                  "strategy", "population", "sigma0")
 
 
 def _evolve_config(command: str, **settings: Any) -> EvolveConfig:

@@ -50,6 +50,8 @@ class EvolveConfig:
     # the most the trace allows (a quicker win saves the time it did not take), or at its
     # "rate", what its mean |u - 0.5| leaves of the most over all the trace's time after the
     # release (a quicker win saves nothing by being quicker; see Evaluation.score)
+    effort_clock: float = 0.0  # bend-seconds a won game also spends each second from the
+    # release to its end, s/s: a price on the game's own time (0: none; see Evaluation.score)
     pool_score: str = "mean"  # against several traces: the "mean" of the games' scores, the
     # worst ("min") or the lower quartile ("q25")
     strategy: str = "hill"  # "hill": the paper's mutation-selection climber; "cma": CMA-ES
@@ -103,6 +105,8 @@ class EvolveConfig:
                              "with --compare stored or mean")
         if self.effort_cost < 0.0:
             raise ValueError(f"effort_cost must be >= 0, got {self.effort_cost}")
+        if self.effort_clock < 0.0:
+            raise ValueError(f"effort_clock must be >= 0, got {self.effort_clock}")
         if self.effort_resolution < 0.0:
             raise ValueError(f"effort_resolution must be >= 0, got {self.effort_resolution}")
         if self.effort_basis not in EFFORT_BASES:

@@ -70,6 +70,7 @@ class Evaluation:
     bending_saved_s: float = 0.0  # bend-seconds not spent (see score), s
     bend_allowed_s: float = 0.0  # the most bend-seconds the trace allows after the release
     # (MAX_BEND over all its time after the release), s
+    played_s: float = 0.0  # the game's time from the release to its end, s (0: no release)
     exit_rise: float | None = None  # the gap's exit minus h_i, m (game.exit_height)
     games: tuple[Evaluation, ...] = ()  # against several partners: each game (pooled)
     raced_out: bool = False  # its games so far showed it cannot be kept (evolve.race): they
@@ -111,6 +112,13 @@ class Evaluation:
         Either saving is at most the most the trace allows less what the game has bent so
         far (the race's ceiling, :mod:`anc_cli.evolve.race`, holds for both).
 
+        ``cfg.effort_clock`` prices the game's own time as well: a win also spends that many
+        bend-seconds each second from the release to its end, whatever it bends. Beside the
+        rate it rewards the quick lift again (at its rate a slow win by luck outranks a sure
+        fast one) while a robot that waits still for its partner's lift still outranks one
+        that waves it out sooner, as long as the clock costs less than the wave saves
+        (docs/sweeps.md). It only takes away, so the race's ceilings still hold.
+
         A pooled evaluation scores its games' scores by ``cfg.pool_score``; a raced-out one,
         -inf."""
         if self.raced_out:
@@ -128,10 +136,16 @@ class Evaluation:
                                       cfg.effort_resolution)
 
     def effort_saved_s(self, cfg: EvolveConfig) -> float:
-        """The bend-seconds this game saved on ``cfg.effort_basis``, s (see :meth:`score`)."""
+        """The bend-seconds this game saved on ``cfg.effort_basis``, less
+        ``cfg.effort_clock`` for each second it played after the release, s (see
+        :meth:`score`)."""
         if cfg.effort_basis == "rate":
-            return self.bend_allowed_s * (1.0 - self.wave_activity / MAX_BEND)
-        return self.bending_saved_s
+            saved = self.bend_allowed_s * (1.0 - self.wave_activity / MAX_BEND)
+        else:
+            saved = self.bending_saved_s
+        if cfg.effort_clock:
+            saved -= cfg.effort_clock * self.played_s
+        return saved
 
 
 def to_resolution(height: float, resolution: float) -> float:
@@ -218,6 +232,13 @@ def bend_allowed(trace: Trace, release_tick: int | None) -> float:
     return MAX_BEND * max(0, trace.ticks - release_tick) * trace.world.control_dt
 
 
+def played_after_release(trace: Trace, result: EpisodeResult) -> float:
+    """A game's time from the release to its end, s (0 with no release)."""
+    if result.release_tick is None:
+        return 0.0
+    return (result.ticks - result.release_tick) * trace.world.control_dt
+
+
 def bending_saved(trace: Trace, result: EpisodeResult) -> float:
     """Bend-seconds a game did not spend, s: ``MAX_BEND`` over the trace's time after the
     release, less its mean |u - 0.5| over its own ticks after the release times their time."""
@@ -236,4 +257,5 @@ def play_scored(trace: Trace, controller: Controller, index: int,
                       ticks=result.ticks, rise=result.rise, wave_activity=result.wave_activity,
                       bending_saved_s=bending_saved(trace, result),
                       bend_allowed_s=bend_allowed(trace, result.release_tick),
+                      played_s=played_after_release(trace, result),
                       exit_rise=exit_height(trace.world) - result.release_height)
