@@ -346,8 +346,9 @@ def test_a_clock_prices_a_wins_time_so_at_its_rate_the_sooner_of_two_wins_ranks_
     assert still.effort_saved_s(clock) == pytest.approx(0.5 * after - 0.3 * 592 * dt)
     lost = result(1, 0.5)
     assert lost.score(clock) == lost.score(rate) == 0.5
-    assert win(150, 0.25).score(dataclasses.replace(rate, effort_clock=0.0)) == \
-        fast.score(rate)
+    spent_clock = dataclasses.replace(clock, effort_basis="spent")  # beside spent alike
+    unpriced = dataclasses.replace(spent_clock, effort_clock=0.0)
+    assert fast.score(spent_clock) - fast.score(unpriced) == pytest.approx(-0.02 * 0.3 * 150 * dt)
     with pytest.raises(ValueError, match="effort_clock"):
         EvolveConfig(effort_clock=-0.1)
 

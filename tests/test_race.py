@@ -303,20 +303,28 @@ def test_standing_straight_beside_busy_partners_scores_the_most_any_chromosome_c
     assert most_score(busy, dataclasses.replace(PARTNERS, win_height="ball")) is None
 
 
+def stander_runs(busy, cfg: EvolveConfig) -> list[tuple[list[str], ClimbState]]:
+    """Two runs of 4 mutants from the standing robot beside the busy partners, with
+    until_unbeatable (the climber given the bound, as the stage gives it) and without: each
+    run's stop reasons and its final state."""
+    most = most_score(busy, cfg)
+    runs = []
+    for until in (True, False):
+        genes = stander(busy)
+        state = ClimbState.start(genes, evaluate(busy, genes, 0), cfg)
+        climber = HillClimber(cfg, state, 3, cfg.widths(layout_of(busy)),
+                              cfg.grows(layout_of(busy)), genes, most if until else None)
+        with Evaluator(busy, 1) as evaluator:
+            runs.append((run(climber, evaluator, StopRule(evaluations=4, until_unbeatable=until,
+                                                          most=most)), state))
+    return runs
+
+
 def test_a_run_ends_once_its_parent_scores_the_most_any_can(busy):
     """With until_unbeatable a run whose parent scores most_score ends before its budget;
     without it, from the same parent, its mutants only tie it (nothing scores more)."""
     most = most_score(busy, PARTNERS)
-    runs = {}
-    for until in (True, False):
-        genes = stander(busy)
-        state = ClimbState.start(genes, evaluate(busy, genes, 0), PARTNERS)
-        climber = HillClimber(PARTNERS, state, 3, PARTNERS.widths(layout_of(busy)),
-                              PARTNERS.grows(layout_of(busy)), genes)
-        with Evaluator(busy, 1) as evaluator:
-            runs[until] = run(climber, evaluator, StopRule(evaluations=4, until_unbeatable=until,
-                                                           most=most)), state
-    (fired, stopped), (spent, went_on) = runs[True], runs[False]
+    (fired, stopped), (spent, went_on) = stander_runs(busy, PARTNERS)
     assert stopped.evaluations == 0 and fired == [f"score {most:.5f} is the most any "
                                                   "chromosome can score"]
     assert spent == ["evaluations 4 >= 4"] and went_on.evaluations == 4
@@ -330,16 +338,7 @@ def test_with_the_parent_replayed_a_run_ends_once_three_replays_score_the_most(b
     parent and starts its mean again from one draw."""
     cfg = dataclasses.replace(PARTNERS, compare="mean", restart_unwon=0)
     most = most_score(busy, cfg)
-    runs = {}
-    for until in (True, False):
-        genes = stander(busy)
-        state = ClimbState.start(genes, evaluate(busy, genes, 0), cfg)
-        climber = HillClimber(cfg, state, 3, cfg.widths(layout_of(busy)),
-                              cfg.grows(layout_of(busy)), genes, most if until else None)
-        with Evaluator(busy, 1) as evaluator:
-            runs[until] = run(climber, evaluator, StopRule(evaluations=4, until_unbeatable=until,
-                                                           most=most)), state
-    (fired, held), (spent, went_on) = runs[True], runs[False]
+    (fired, held), (spent, went_on) = stander_runs(busy, cfg)
     assert held.evaluations == 2 and held.accepted == 0 and held.parent_samples == 3
     assert fired == [f"score {held.parent_score:.5f} over 3 replays is the most any "
                      "chromosome can score"]
