@@ -31,6 +31,26 @@ def sweep_args(trace: Path, out_dir: Path, seeds: str, *extra: str) -> list[str]
             "--quiet", "--trace", str(trace), "--weights-dir", str(GOLDEN), *BUDGET, *extra]
 
 
+def test_help_lists_every_evolve_option_a_sweep_forwards(runner):
+    """A sweep's own parser does not declare anc evolve's options: its help names each one it
+    gives every run, and none of those it sets itself."""
+    from typer.main import get_command
+
+    from anc_cli.cli.sweeping import SWEEPS_OWN
+
+    commands = get_command(app).commands
+    forwarded = {flag for param in commands["evolve"].params for flag in param.opts
+                 if flag.startswith("--") and flag not in SWEEPS_OWN and flag != "--help"}
+    assert len(forwarded) > 30
+    text = commands["sweep"].help
+    listed = text[text.index("anc evolve's options"):]
+    assert {flag for flag in forwarded if f"{flag}," not in listed and f"{flag}." not in listed
+            and f"{flag};" not in listed} == set()
+    assert not [flag for flag in SWEEPS_OWN if f" {flag}," in listed or f" {flag};" in listed]
+    result = runner.invoke(app, ["sweep", "--help"])
+    assert result.exit_code == 0 and "anc evolve's options" in result.output
+
+
 @pytest.fixture(scope="module")
 def serial_runs(short_trace, tmp_path_factory) -> dict[int, Path]:
     """``anc evolve --seed K --workers 1`` for seeds 0, 1 and 2."""

@@ -224,7 +224,7 @@ PANELS = {  # anc evolve --help, in panels
                           "--checkpoint-seconds", "--preset"),
     "Budget": ("--accepted", "--evaluations", "--minutes", "--target", "--until-unbeatable"),
     "Search": ("--children", "--compare", "--resolution", "--mutation-size",
-               "--w3-mutation-size", "--touch-mutation-size", "--touch-patience",
+               "--w3-mutation-size", "--touch-mutation-size", "--touch-patience", "--w3-patience",
                "--restart-after", "--restart-unwon", "--climb-length", "--strategy",
                "--population", "--sigma0"),
     "Scoring": ("--win-height", "--effort-cost", "--effort-resolution", "--effort-basis",

@@ -28,7 +28,7 @@ from anc_cli.cli.app import (
     warn,
     writable,
 )
-from anc_cli.cli.evolving import preset_params, request_of
+from anc_cli.cli.evolving import PANELS, preset_params, request_of
 from anc_cli.cli.render import render_sweep, sweep_progress
 from anc_cli.evolve.driver import TlsFiles
 from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
@@ -39,8 +39,8 @@ SWEEPS_OWN = ("--seed", "--out", "--resume", "--workers", "--scheduler", "--tls-
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True},
-             epilog="Examples: anc sweep --seeds 0-9 --trace traces/low.h5 --evaluations 800 "
-             "--win-height exit --effort-cost 0.02 --initiator-gene --out-dir sweeps/low ; "
+             epilog="Examples: anc sweep --seeds 0-9 --trace traces/low.h5 --preset low "
+             "--held-out traces/low/held-out --out-dir sweeps/low ; "
              "anc sweep --seeds 0-2 --trace traces/high.h5 --evaluations 200 --grid "
              "effort-cost=0,0.02 --out-dir sweeps/grid --scheduler tcp://10.0.0.5:8786 ; "
              "anc report sweeps/low (the statistics over the seeds)")
@@ -97,6 +97,21 @@ def sweep(
     else:
         render_sweep(summary)
 
+
+def forwarded_options() -> str:
+    """anc evolve's options a sweep gives every run, by anc evolve's help panels (for
+    ``--help``: a sweep's own parser does not declare them)."""
+    lines = []
+    for panel, flags in PANELS.items():
+        given = [flag for flag in flags if flag not in SWEEPS_OWN]
+        if given:
+            lines.append(f"{panel}: {', '.join(given)}")
+    return "; ".join(lines)
+
+
+sweep.__doc__ += f"""
+    anc evolve's options, the same for every run: {forwarded_options()}.
+    """
 
 in_panels("sweep", {"Compute": ("--workers", "--scheduler", "--tls-ca-file", "--tls-cert",
                                  "--tls-key")})
