@@ -21,7 +21,7 @@ from anc_cli.evolve.fitness import Evaluation, evaluate, raced_out
 from anc_cli.evolve.presets import PRESETS
 from anc_cli.evolve.race import Race, game_ceiling, most_score, raceable, score_ceiling
 from anc_cli.evolve.stop import StopRule
-from anc_cli.evolve.worker import GameWatch
+from anc_cli.evolve.worker import GameWatch, RacedOutGame
 from anc_cli.sim.game import LOST, WON, exit_height
 from anc_cli.stages.evolve import EvolveRequest, initial_of, layout_of, load_problem, stop_rule
 from anc_cli.store.trace import read_trace, write_trace
@@ -194,6 +194,12 @@ ALONE_PAIRED = dataclasses.replace(ALONE_MEAN, compare="paired")  # the replay i
 # spends the most less their saving before it ends, so none is stopped
 ALONE_RATE = dataclasses.replace(ALONE_MEAN, effort_basis="rate")
 ALONE_CLOCK = dataclasses.replace(ALONE_RATE, effort_clock=0.3)  # a price on a win's time too
+# a clock that bites in these short games: beside the lifter (won at 5.4 s of 6.7, bending
+# 0.23) a game still in play near the trace's end can no longer reach the bar only by the
+# clock's price of its time (bending alone, it could until the end); mutants varied enough
+# for some to be slower
+ALONE_TIMED = dataclasses.replace(ALONE_RATE, effort_cost=2.0, effort_clock=0.25,
+                                  mutation_size=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -245,8 +251,8 @@ def test_both_ceilings_hold_a_win_whose_saving_rounds_up(alone):
     assert thrifty.score(cfg) <= game_ceiling(alone, cfg).at(0.0)
 
 
-@pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN, ALONE_PAIRED],
-                         ids=["stored", "mean", "paired"])
+@pytest.mark.parametrize("cfg", [ALONE_STORED, ALONE_MEAN, ALONE_PAIRED, ALONE_TIMED],
+                         ids=["stored", "mean", "paired", "clock"])
 def test_a_run_against_one_partner_is_raced_within_its_games_and_is_the_run(alone, cfg):
     """Against one trace a mutant's game stops once its ceiling is below the bar (with the
     parent replayed, once the replay has ended): the same run, serial and on two workers,
@@ -256,6 +262,62 @@ def test_a_run_against_one_partner_is_raced_within_its_games_and_is_the_run(alon
     same_state(climb(alone, cfg, 1, race=True, skipped=skipped), plain)
     assert skipped[0] > 0, "the test needs games stopped"
     same_state(climb(alone, cfg, 2, race=True), plain)
+
+
+def ticks_played(alone, cfg, ceiling, monkeypatch) -> tuple[ClimbState, int]:
+    """A raced in-process run of ``cfg`` with ``ceiling`` as its in-game ceiling, and the ticks
+    its mutants' games played (those raced out up to where they stopped)."""
+    played = [0]
+    plain = driver.play_candidate
+
+    def counted(problem, candidate, partner, on_tick=None):
+        try:
+            game = plain(problem, candidate, partner, on_tick)
+        except RacedOutGame as out:
+            played[0] += out.ticks
+            raise
+        played[0] += game.ticks if not candidate.parent else 0
+        return game
+
+    monkeypatch.setattr(driver, "play_candidate", counted)
+    monkeypatch.setattr(driver, "game_ceiling", lambda problem, cfg: ceiling)
+    state = climb(alone, cfg, 1, race=True)
+    monkeypatch.undo()
+    return state, played[0]
+
+
+def test_the_race_within_a_game_takes_the_clocks_price_of_the_time_played(alone, monkeypatch):
+    """With --effort-clock a game in play has spent the clock's price of its time so far too
+    (a win's time only grows): its ceiling is that much lower, exact (at a won game's end it
+    is the game's score), and the run is the same with fewer ticks played than where the
+    ceiling leaves the clock out."""
+    ceiling = game_ceiling(alone, ALONE_CLOCK)
+    assert ceiling.clock == ALONE_CLOCK.effort_clock
+    assert game_ceiling(alone, ALONE_RATE).clock == 0.0
+    genes = lifter(alone)
+    for index in range(1, 4):
+        mutant = genes + np.random.default_rng(index).normal(0, 0.5, genes.size)
+        ceilings: list[float] = []
+        watch = GameWatch(ceiling, lambda: None)
+
+        def seen(world, outputs, action, watch=watch, ceilings=ceilings):
+            watch(world, outputs, action)
+            if world.released:
+                played_s = (world.tick - world.release_tick) * ceiling.dt
+                ceilings.append(ceiling.at(watch.spent_s, played_s))
+
+        game = evaluate(alone, mutant, index, seen)
+        assert game.score(ALONE_CLOCK) <= min(ceilings)
+        if game.outcome == WON:
+            assert game.score(ALONE_CLOCK) == pytest.approx(ceilings[-1], abs=1e-12)
+    plain = climb(alone, ALONE_TIMED, 1, race=False)
+    ceiling = game_ceiling(alone, ALONE_TIMED)
+    timed, fewer = ticks_played(alone, ALONE_TIMED, ceiling, monkeypatch)
+    untimed, more = ticks_played(alone, ALONE_TIMED, dataclasses.replace(ceiling, clock=0.0),
+                                 monkeypatch)
+    same_state(timed, plain)
+    same_state(untimed, plain)
+    assert fewer < more
 
 
 def test_the_race_within_a_game_is_taken_only_where_it_is_exact(alone, problem):

@@ -117,7 +117,10 @@ class Evaluation:
         rate it rewards the quick lift again (at its rate a slow win by luck outranks a sure
         fast one) while a robot that waits still for its partner's lift still outranks one
         that waves it out sooner, as long as the clock costs less than the wave saves
-        (docs/sweeps.md). It only takes away, so the race's ceilings still hold.
+        (docs/sweeps.md). It only takes away, so the race's ceilings still hold, and the
+        race within a game takes the price of the time a game has played so far off its
+        ceiling (:class:`anc_cli.evolve.race.GameCeiling`): beside a quick parent a slow
+        game stops sooner.
 
         A pooled evaluation scores its games' scores by ``cfg.pool_score``; a raced-out one,
         -inf."""

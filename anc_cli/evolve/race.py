@@ -125,22 +125,28 @@ class GameCeiling:
     exit's rise to the resolution (``won``, the same for every win, with half an
     ``effort_resolution`` step for the saving's rounding) and the effort saving of
     bending no more from now on: ``effort_cost`` m a bend-second of the ``most_s`` the trace
-    allows, less those spent (mean |u - 0.5| each tick after the release, times ``dt`` s); not
-    won, at most the exit's rise with :data:`SLACK_M` and half a resolution step (``held``)."""
+    allows, less those spent (mean |u - 0.5| each tick after the release, times ``dt`` s),
+    and less the ``clock``'s price (``EvolveConfig.effort_clock`` bend-seconds a second) of
+    the time already played after the release, which a win's own time is at least; not won,
+    at most the exit's rise with :data:`SLACK_M` and half a resolution step (``held``)."""
 
     won: float
     held: float
     effort_cost: float
     most_s: float
     dt: float
+    clock: float = 0.0
 
-    def at(self, spent_s: float) -> float:
-        """The ceiling once ``spent_s`` bend-seconds have been spent (they only grow)."""
-        return max(self.won + self.effort_cost * (self.most_s - spent_s), self.held)
+    def at(self, spent_s: float, played_s: float = 0.0) -> float:
+        """The ceiling once ``spent_s`` bend-seconds have been spent in ``played_s`` s after
+        the release (both only grow)."""
+        return max(self.won + self.effort_cost * (self.most_s - spent_s - self.clock * played_s),
+                   self.held)
 
-    def lost(self, spent_s: float, bar: float) -> bool:
-        """Whether a game that has spent ``spent_s`` bend-seconds can no longer reach ``bar``."""
-        return self.at(spent_s) < bar - MARGIN_M
+    def lost(self, spent_s: float, bar: float, played_s: float = 0.0) -> bool:
+        """Whether a game that has spent ``spent_s`` bend-seconds in ``played_s`` s after the
+        release can no longer reach ``bar``."""
+        return self.at(spent_s, played_s) < bar - MARGIN_M
 
 
 def game_ceiling(problem: Problem, cfg: EvolveConfig) -> GameCeiling | None:
@@ -152,7 +158,7 @@ def game_ceiling(problem: Problem, cfg: EvolveConfig) -> GameCeiling | None:
     exit_rise, most_s = _exit_rise_and_most_bend(trace)
     return GameCeiling(to_resolution(exit_rise, cfg.resolution) + cfg.effort_resolution / 2.0,
                        exit_rise + SLACK_M + cfg.resolution / 2.0, cfg.effort_cost, most_s,
-                       trace.world.control_dt)
+                       trace.world.control_dt, cfg.effort_clock)
 
 
 @dataclass(frozen=True)

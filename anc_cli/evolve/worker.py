@@ -49,9 +49,11 @@ class RacedOutGame(Exception):
 class GameWatch:
     """Watches a mutant's game against one partner (an ``on_tick``): adds up the bending spent
     since the release, mean |u - 0.5| a tick times its length (s), as the game's own wave
-    activity counts it, and stops the game once ``bar()`` (None while it is not known) is
-    above its ceiling. It looks every tick from the release on (before it nothing is spent):
-    Python floats, since numpy's per-call cost on 16 commands is several times the sum's."""
+    activity counts it, and the time played since then (as the game's score counts it,
+    (tick - release tick) x dt s, where a win's time only grows), and stops the game once
+    ``bar()`` (None while it is not known) is above its ceiling. It looks every tick from the
+    release on (before it nothing is spent): Python floats, since numpy's per-call cost on 16
+    commands is several times the sum's."""
 
     def __init__(self, ceiling: GameCeiling, bar: Callable[[], float | None]) -> None:
         self.ceiling, self.bar, self.spent_s = ceiling, bar, 0.0
@@ -62,7 +64,8 @@ class GameWatch:
         commands = outputs.tolist()
         self.spent_s += sum(abs(u - 0.5) for u in commands) / len(commands) * self.ceiling.dt
         bar = self.bar()
-        if bar is not None and self.ceiling.lost(self.spent_s, bar):
+        played_s = (world.tick - world.release_tick) * self.ceiling.dt
+        if bar is not None and self.ceiling.lost(self.spent_s, bar, played_s):
             raise RacedOutGame(world.tick)
 
 
