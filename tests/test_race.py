@@ -420,3 +420,19 @@ def test_until_unbeatable_needs_wins_scored_at_the_exit(busy, runner, short_trac
                                                          "--until-unbeatable")))
     assert "--until-unbeatable needs --win-height exit" in line
     assert not (tmp_path / "y.h5").exists()
+
+
+def test_until_unbeatable_refuses_a_price_on_a_wins_time(busy, runner, short_trace, tmp_path):
+    """With --effort-clock a win scores less the longer it plays, and no least time is known
+    that a game reaches: there is no most, so the stop is refused (it would never fire)."""
+    clocked = dataclasses.replace(PARTNERS, effort_clock=0.15)
+    assert most_score(busy, clocked) is None
+    request = EvolveRequest(traces=(short_trace,), weights_dir=GOLDEN, out=tmp_path / "x.h5",
+                            evolve=clocked, stop=StopRule(evaluations=3, until_unbeatable=True))
+    with pytest.raises(ValueError, match="no effort_clock"):
+        stop_rule(request, busy)
+    line = one_error_line(runner.invoke(app, evolve_args(
+        short_trace, tmp_path / "y.h5", "--evaluations", "3", "--preset", "partners",
+        "--effort-clock", "0.15")))
+    assert "--until-unbeatable cannot be given with --effort-clock" in line
+    assert not (tmp_path / "y.h5").exists()

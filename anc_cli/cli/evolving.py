@@ -68,7 +68,7 @@ def evolve(
         "can (every game won, none bent in: a robot that stands straight while its partners "
         "lift): from there mutants only tie it (with --compare mean: the mean of at least 3 "
         "replays of it, the parent kept meanwhile). Beside a budget; needs --win-height "
-        "exit.")]
+        "exit and no --effort-clock.")]
     = False,
     seed: SeedOption = 0,
     workers: Annotated[int, typer.Option("--workers", min=1,
@@ -261,6 +261,10 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
     if stop.until_unbeatable and p["win_height"] != "exit":
         raise CliError(f"{command}: --until-unbeatable needs --win-height exit (only then has "
                        f"a score a most that a game reaches)")
+    if stop.until_unbeatable and p["effort_clock"]:
+        raise CliError(f"{command}: --until-unbeatable cannot be given with --effort-clock (a "
+                       f"win's time is priced and no least time is known that a game reaches, "
+                       f"so a score has no most)")
     return EvolveRequest(
         traces=trace_set(p["trace"]), weights_dir=p["weights_dir"], out=p["out"],
         seed=p["seed"], workers=p["workers"], scheduler=p["scheduler"],

@@ -71,13 +71,14 @@ def _exit_rise_and_most_bend(trace: Trace) -> tuple[float, float]:
 
 def most_score(problem: Problem, cfg: EvolveConfig) -> float | None:
     """The most any chromosome can score against ``problem``'s partners under ``cfg``, m
-    (``win_height="exit"``; None otherwise, where a win's height has no bound that a game
-    reaches): each game won with no bending from the release to the trace's end (the exit's
-    rise and all the saving the trace allows, each to its resolution), or, where more, what a
-    game still in play could hold (the exit's rise with :data:`SLACK_M`), pooled as selection
-    pools them. A robot that stands straight while its partner lifts the ball out scores it
-    exactly (:class:`anc_cli.evolve.stop.StopRule`'s ``until_unbeatable``)."""
-    if cfg.win_height != "exit":
+    (``win_height="exit"`` and no ``effort_clock``; None otherwise, where a win's height, or
+    with the clock its time, has no bound that a game is known to reach): each game won with
+    no bending from the release to the trace's end (the exit's rise and all the saving the
+    trace allows, each to its resolution), or, where more, what a game still in play could
+    hold (the exit's rise with :data:`SLACK_M`), pooled as selection pools them. A robot that
+    stands straight while its partner lifts the ball out scores it exactly
+    (:class:`anc_cli.evolve.stop.StopRule`'s ``until_unbeatable``)."""
+    if cfg.win_height != "exit" or cfg.effort_clock:
         return None
     bounds = []
     for trace in problem.traces:

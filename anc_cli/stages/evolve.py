@@ -164,14 +164,15 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
 
 def stop_rule(request: EvolveRequest, problem: Problem) -> StopRule:
     """The request's stop rule, with ``until_unbeatable``'s bound worked out for ``problem``
-    (ValueError where wins are not scored at the exit: there is no bound)."""
+    (ValueError where wins are not scored at the exit, or a win's time is priced: there is
+    no bound)."""
     stop = request.stop
     if not stop.until_unbeatable:
         return stop
     most = most_score(problem, request.evolve)
     if most is None:
-        raise ValueError("until_unbeatable needs win_height='exit': only then has a score a "
-                         "most that a game reaches")
+        raise ValueError("until_unbeatable needs win_height='exit' and no effort_clock: only "
+                         "then has a score a most that a game reaches")
     return dataclasses.replace(stop, most=most)
 
 
