@@ -208,21 +208,30 @@ def alone(problem):
     return dataclasses.replace(problem, traces=problem.traces[:1])
 
 
-def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alone):
-    """The watch's bending spent at a game's end is the game's own (wave activity times its
-    ticks after the release), and no game scores above the ceiling at any tick."""
-    ceiling = game_ceiling(alone, ALONE_MEAN)
+def watched_games(alone, ceiling, count: int):
+    """The games of ``count`` mutants of the lifter (a wide random step each), each with the
+    watch that followed it and ``ceiling`` at every tick after the release, as the watch
+    works it out: (game, watch, ceilings)."""
     genes = lifter(alone)
-    for index in range(1, 6):
+    for index in range(1, count + 1):
         mutant = genes + np.random.default_rng(index).normal(0, 0.5, genes.size)
         ceilings: list[float] = []
         watch = GameWatch(ceiling, lambda: None)
 
         def seen(world, outputs, action, watch=watch, ceilings=ceilings):
             watch(world, outputs, action)
-            ceilings.append(ceiling.at(watch.spent_s))
+            if world.released:
+                played_s = (world.tick - world.release_tick) * ceiling.dt
+                ceilings.append(ceiling.at(watch.spent_s, played_s))
 
-        game = evaluate(alone, mutant, index, seen)
+        yield evaluate(alone, mutant, index, seen), watch, ceilings
+
+
+def test_a_games_ceiling_holds_and_its_bending_adds_up_as_the_game_counts_it(alone):
+    """The watch's bending spent at a game's end is the game's own (wave activity times its
+    ticks after the release), and no game scores above the ceiling at any tick."""
+    ceiling = game_ceiling(alone, ALONE_MEAN)
+    for game, watch, ceilings in watched_games(alone, ceiling, 5):
         spent = game.wave_activity * (game.ticks - alone.trace.release_tick) * ceiling.dt
         assert watch.spent_s == pytest.approx(spent, rel=1e-12, abs=1e-12)
         assert game.score(ALONE_MEAN) <= min(ceilings)
@@ -294,19 +303,7 @@ def test_the_race_within_a_game_takes_the_clocks_price_of_the_time_played(alone,
     ceiling = game_ceiling(alone, ALONE_CLOCK)
     assert ceiling.clock == ALONE_CLOCK.effort_clock
     assert game_ceiling(alone, ALONE_RATE).clock == 0.0
-    genes = lifter(alone)
-    for index in range(1, 4):
-        mutant = genes + np.random.default_rng(index).normal(0, 0.5, genes.size)
-        ceilings: list[float] = []
-        watch = GameWatch(ceiling, lambda: None)
-
-        def seen(world, outputs, action, watch=watch, ceilings=ceilings):
-            watch(world, outputs, action)
-            if world.released:
-                played_s = (world.tick - world.release_tick) * ceiling.dt
-                ceilings.append(ceiling.at(watch.spent_s, played_s))
-
-        game = evaluate(alone, mutant, index, seen)
+    for game, _, ceilings in watched_games(alone, ceiling, 3):
         assert game.score(ALONE_CLOCK) <= min(ceilings)
         if game.outcome == WON:
             assert game.score(ALONE_CLOCK) == pytest.approx(ceilings[-1], abs=1e-12)
