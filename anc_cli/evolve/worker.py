@@ -64,8 +64,8 @@ class GameWatch:
         commands = outputs.tolist()
         self.spent_s += sum(abs(u - 0.5) for u in commands) / len(commands) * self.ceiling.dt
         bar = self.bar()
-        played_s = (world.tick - world.release_tick) * self.ceiling.dt
-        if bar is not None and self.ceiling.lost(self.spent_s, bar, played_s):
+        if bar is not None and self.ceiling.lost(
+                self.spent_s, bar, (world.tick - world.release_tick) * self.ceiling.dt):
             raise RacedOutGame(world.tick)
 
 
