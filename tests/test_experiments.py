@@ -4,10 +4,11 @@ With make all's climber and its 193 genes (SPEC's 192 and the initiator gene), f
 seeds: experiment 2, evolving on the passive (low) trace gives a robot that lifts the ball out,
 where the initial chromosome does not; experiment 1, the robot evolved on the busy (high) trace
 waves markedly less than the low-trace robot of its seed, by mean |u - 0.5| and by its share
-of ticks in state 3, while the ball still rises: seed 0 (make all's); seeds 1 and 2 learn the
-fast lift instead (xfail, strict). With SPEC's 192 genes (seed 0) the busy-trace robot bent
-less under 0.2.0's numerics, the share of ticks in state 3 the 5-flop's, the same for both;
-under 0.3.0's its low run does not win (xfail, strict).
+of ticks in state 3, while the ball still rises (it stands still, for each of the three; before
+the presets priced a win's time, seeds 1 and 2 learnt the fast lift). With SPEC's 192 genes and
+the climber make all used before the initiator gene (seed 0) the busy-trace robot bent less
+under 0.2.0's numerics, the share of ticks in state 3 the 5-flop's, the same for both; under
+0.3.0's its low run does not win (xfail, strict).
 
 Beside partners (issue 17), make all's partner robots, for seeds 0, 1 and 2: the passive
 partners' robot wins at least 80 % of its held-out partners; the busy partners' robot does too
@@ -34,14 +35,17 @@ from anc_cli.store.evolution import read_evolution
 ROOT = Path(__file__).parent.parent
 GOLDEN = ROOT / "tests" / "golden"
 # make all's runs: anc evolve --preset low (experiment 2) and --preset high (experiment 1:
-# heights to 1 cm, the parent replayed beside its mutants), the initiator gene evolved
+# heights to 1 cm, the parent replayed beside its mutants), the initiator gene evolved, the
+# touch gene and the latch, the bend-seconds saved at their rate and a price on a win's time
 LOW_CLIMBER, MAKE_ALL, LOW_BUDGET = PRESETS["low"].configs()
 HIGH_CLIMBER, _, HIGH_BUDGET = PRESETS["high"].configs()
-CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # both presets' scoring
+CLIMBER = {"win_height": "exit", "effort_cost": 0.02}  # the presets' scoring before the clock
 # SPEC's 192 genes (the 5-flop's ball weight fixed), with the climber make all used before the
-# initiator gene: on both traces, mutants against the parent's stored score (the paper's rule)
+# initiator gene: on both traces, mutants against the parent's stored score (the paper's rule),
+# the low run's climbs started again as --preset low's are
 SPEC = ControllerConfig()
-SPEC_CLIMBERS = {"low": LOW_CLIMBER, "high": EvolveConfig(resolution=0.01, **CLIMBER)}
+SPEC_CLIMBERS = {"low": EvolveConfig(restart_unwon=LOW_CLIMBER.restart_unwon, **CLIMBER),
+                 "high": EvolveConfig(resolution=0.01, **CLIMBER)}
 SEEDS = [0, 1, 2]
 FRESH_DRAWS = 12  # make all's DRAWS
 
@@ -96,17 +100,7 @@ def test_experiment_2_the_low_trace_robot_learns_to_lift_the_ball_out(seed, evol
     assert fresh >= FRESH_DRAWS // 3 > initial  # learnt, not one lucky draw
 
 
-FAST_LIFT = pytest.mark.xfail(
-    reason="this seed's busy-trace run ends waving (wave 0.244 and 0.323 for seeds 1 and 2, "
-           "state 3 in every cycle): standing still and waving score within 0.04 m of each "
-           "other on average, a still robot dropping the ball on a few draws in a hundred, and "
-           "the run moves between the two to its last mutant: docs/sweeps.md, 'Why the busy "
-           "human's robot does not stand still for every seed'",
-    strict=True)
-
-
-@pytest.mark.parametrize("seed", [0, pytest.param(1, marks=FAST_LIFT),
-                                  pytest.param(2, marks=FAST_LIFT)])
+@pytest.mark.parametrize("seed", SEEDS)
 def test_experiment_1_the_high_trace_robot_waves_less(seed, evolved):
     """Markedly less wave, by mean |u - 0.5| and by the share of ticks in state 3, than the
     low-trace robot of the same seed, while the ball still rises, on the run's own noise and

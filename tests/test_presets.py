@@ -34,11 +34,15 @@ def test_a_preset_is_its_options_recorded_and_one_given_beside_it_overrides_it(
         .exit_code == 0
     assert runner.invoke(app, evolve_args(short_trace, spelled, "--win-height", "exit",
                                           "--effort-cost", "0.02", "--initiator-gene",
+                                          "--effort-basis", "rate", "--effort-clock", "0.15",
+                                          "--touch-gene", "--latch-weight", "1.0",
+                                          "--ball-weight", "0.0", "--touch-patience", "25",
                                           "--restart-unwon", "200", *budget)).exit_code == 0
     assert same_run(named, spelled)
     config = read_artefact(named).config
     assert config["preset"] == "low" and "preset" not in read_artefact(spelled).config
     assert config["evolve"]["effort_cost"] == 0.02 and config["controller"]["initiator_gene"]
+    assert config["evolve"]["effort_clock"] == 0.15 and config["controller"]["touch_gene"]
     assert config == {**read_artefact(spelled).config, "preset": "low"}
     high = tmp_path / "high.h5"
     result = runner.invoke(app, evolve_args(short_trace, high, "--preset", "high",

@@ -19,6 +19,13 @@ from anc_cli.evolve.stop import StopRule
 # make all's scoring and extension, shared by its runs: a win scored at the gap's exit plus
 # 2 cm per bend-second saved, and the 5-flop's ball weight evolved (193 genes)
 CLIMBER = {"win_height": "exit", "effort_cost": 0.02, "initiator_gene": True}
+# make all's single-trace experiments on top of it (docs/sweeps.md, "A price on a win's
+# time"): the bend-seconds a win saves counted at their rate, 0.15 bend-seconds more for
+# each second a win takes, and the touch gene and the latch (the ball weight from 0, the
+# touch step widening while the climber stalls). Over ten seeds of each trace the low robot
+# lifts the ball out for 10 and the busy human's robot stands still for 9 (p = 0.00006)
+SINGLE_TRACE = {**CLIMBER, "effort_basis": "rate", "effort_clock": 0.15, "touch_gene": True,
+                "latch_weight": 1.0, "ball_weight": 0.0, "touch_patience": 25}
 # the partner-pool robots' controller and search: the touch gene and the latch, the ball
 # weight from 0, the touch and W3 steps that widen while the climber stalls, the effort gain
 # of a win to 1 cm (docs/partners.md, "The plateau, and the price fitted to eight"), and a
@@ -60,16 +67,16 @@ class Preset:
 PRESETS = {preset.name: preset for preset in (
     Preset("low", "make all's experiment 2, on a passive human's trace (traces/low.h5): a "
            "climb that has not won after 200 mutants starts again",
-           {"evaluations": 800, "restart_unwon": 200, **CLIMBER}),
+           {"evaluations": 800, "restart_unwon": 200, **SINGLE_TRACE}),
     Preset("high", "make all's experiment 1, on a busy human's trace (traces/high.h5): "
            "heights to 1 cm, the parent replayed beside each mutant",
-           {"evaluations": 1500, "resolution": 0.01, "compare": "mean", **CLIMBER}),
+           {"evaluations": 1500, "resolution": 0.01, "compare": "mean", **SINGLE_TRACE}),
     Preset("partners", "make all's partner-pool robots (traces/low/train, traces/high/train)",
            {"evaluations": 400, **CLIMBER, **PARTNERS}),
     Preset("paper-low", "make paper's experiment 2: the paper's 19,000 mutations",
-           {"evaluations": 19000, **CLIMBER}),
+           {"evaluations": 19000, **SINGLE_TRACE}),
     Preset("paper-high", "make paper's experiment 1: the paper's 5,000 accepted mutations",
-           {"accepted": 5000, "resolution": 0.01, "compare": "mean", **CLIMBER}),
+           {"accepted": 5000, "resolution": 0.01, "compare": "mean", **SINGLE_TRACE}),
 )}
 
 
