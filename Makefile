@@ -230,9 +230,10 @@ test: install
 	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
 # the long runs' artefacts stay in .test-long/ (pytest empties it when the next such run
-# starts), to be read after with anc replay, anc report or scripts/still_switches.py
+# starts), to be read after with anc replay, anc report or scripts/still_switches.py; each
+# test's figures (what it prints) are shown after the run (-rA)
 test-long: install
-	ANC_LONG=1 $(BIN)/python -m pytest -q -m long --basetemp=.test-long
+	ANC_LONG=1 $(BIN)/python -m pytest -q -rA -m long --basetemp=.test-long
 
 # the documentation site from docs/ (mkdocs with the Material theme, the API reference from
 # the docstrings by mkdocstrings), offline, every warning an error -> site/index.html
