@@ -22,7 +22,11 @@
 - ``racing within games``: the same against the one busy trace (``traces/high.h5``) with
   ``make all``'s experiment 1 (``--preset high``: the parent replayed beside each mutant,
   heights to 1 cm), from seed 0's initial chromosome: a mutant's game stops once its ceiling
-  is below the bar (``python bench/evolve.py racing`` measures only the two racing lines);
+  is below the bar;
+- ``following``: the same from a robot that stands still there (its touch threshold above
+  every reading: the busy human lifts the ball out alone), each mutant first followed along
+  its parent's replay (:mod:`anc_cli.evolve.follow`) and not, in turn, in-process: the same
+  run either way (``python bench/evolve.py racing`` measures only these three lines);
 - ``tick cost per joint (8/16/32 joints)``: a full tick (world and controller) of robots of 8,
   16 and 32 joints, divided by the joints;
 - the breakdown of one tick: physics, world writes (everything in ``World.step`` but the
@@ -148,6 +152,40 @@ def racing_within_games_side_by_side() -> tuple[float, float, int]:
     p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden", wiring,
                      seed=0)[0]
     return raced_and_not(p, cfg, initial_of(p))
+
+
+def following_side_by_side() -> tuple[float, float, int]:
+    """Mutants per second of ``EVALUATIONS`` mutants of experiment 1's run (``--preset
+    high``, seed 0) from a robot that stands still, each followed along its parent's replay
+    and not (in turn, best of 3 each, one worker; the same run either way, checked), and the
+    mutants followed."""
+    from anc_cli.brain.genome import TOUCH
+    from anc_cli.evolve.presets import PRESETS
+
+    cfg, wiring, _ = PRESETS["high"].configs()
+    p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden", wiring,
+                     seed=0)[0]
+    layout = layout_of(p)
+    blocks = layout.unravel(initial_of(p))
+    blocks[TOUCH] = np.full_like(blocks[TOUCH], 5.0)  # above every summed reading: no wave
+    genes = layout.ravel(blocks)
+    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
+    widths, grows, followed, ends = cfg.widths(layout), cfg.grows(layout), [], {}
+
+    def seconds(follow: bool) -> float:
+        start = time.perf_counter()
+        climber = HillClimber(cfg, copy.deepcopy(state), 0, widths, grows)
+        with Evaluator(p, 1, follow=follow) as evaluator:
+            run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
+        ends[follow] = climber.state.history_evaluation
+        if follow:
+            followed.append(evaluator.followed)
+        return time.perf_counter() - start
+
+    best = side_by_side({"followed": lambda: seconds(True), "played": lambda: seconds(False)},
+                        3)
+    assert ends[True] == ends[False], "following changed the run"
+    return EVALUATIONS / best["followed"], EVALUATIONS / best["played"], followed[0]
 
 
 def raced_and_not(p: Problem, cfg: EvolveConfig, genes: np.ndarray) -> tuple[float, float, int]:
@@ -315,6 +353,10 @@ def print_racing() -> None:
     print(f"racing within games (one trace, --preset high): {raced:.2f} mutants/s raced, "
           f"{every:.2f} not (ratio {raced / every:.2f}; {skipped} of {EVALUATIONS} mutants' "
           f"games stopped)")
+    followed, played, count = following_side_by_side()
+    print(f"following (one trace, --preset high, a still parent): {followed:.2f} mutants/s "
+          f"followed, {played:.2f} played (ratio {followed / played:.2f}; {count} of "
+          f"{EVALUATIONS} mutants followed)")
 
 
 def main() -> None:

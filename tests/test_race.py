@@ -42,9 +42,13 @@ def cut(trace, after_release: int = 400):
 
 @pytest.fixture(scope="module")
 def problem(tmp_path_factory):
-    """Three partners of the shipped low training set, each cut to 6.7 s after its release,
-    with the partner robots' wiring (the touch gene, the latch, no presence weight)."""
-    folder = tmp_path_factory.mktemp("race")
+    return three_partners(tmp_path_factory.mktemp("race"))
+
+
+def three_partners(folder: Path):
+    """Three partners of the shipped low training set, each cut to 6.7 s after its release
+    (written into ``folder``), with the partner robots' wiring (the touch gene, the latch, no
+    presence weight)."""
     paths = []
     for name in ("bot-101.h5", "bot-102.h5", "bot-103.h5"):
         paths.append(write_trace(folder / name,

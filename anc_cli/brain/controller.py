@@ -56,6 +56,16 @@ class Brain:
 
 
 @dataclass(frozen=True)
+class Sensed:
+    """One tick's sensing (:meth:`NeuralController.sense`): the presence p, the position
+    predictor's q ((n,)) and the summed touch readings."""
+
+    presence: float
+    position: np.ndarray
+    touch: float
+
+
+@dataclass(frozen=True)
 class ControllerTick:
     """Everything the controller computed in one tick."""
 
@@ -108,11 +118,22 @@ class NeuralController:
         self._seen: tuple | None = None  # this tick's p, q, n-flop outputs, timing, wave
 
     def act(self, world: World) -> np.ndarray:
+        """This tick's muscle commands u, (n,), from the world's sensors."""
+        return self.decide(self.sense(world))
+
+    def sense(self, world: World) -> Sensed:
+        """Step 1: what the pretrained nets make of the sensors. It depends on the world
+        alone, not on the chromosome: every controller in this world senses the same."""
         sensors = world.sensors()
-        p = float(forward(self.brain.presence, sensors)[0])
-        q = forward(self.brain.position, sensors)
+        return Sensed(float(forward(self.brain.presence, sensors)[0]),
+                      forward(self.brain.position, sensors), float(sensors.sum()))
+
+    def decide(self, sensed: Sensed) -> np.ndarray:
+        """Steps 2-5: the tick's muscle commands u, (n,), from what was sensed (the array
+        returned is never changed in place afterwards)."""
+        p, q = sensed.presence, sensed.position
         five, three = self.flop5, self.flop3
-        inputs = [1.0, p, float(sensors.sum())] if self.cfg.touch_gene else [1.0, p]
+        inputs = [1.0, p, sensed.touch] if self.cfg.touch_gene else [1.0, p]
         if self.cfg.latch_weight:
             inputs.append(1.0 if five.state == WAVE else 0.0)
         five.advance(np.array(inputs), self.noise)

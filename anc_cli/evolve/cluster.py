@@ -213,6 +213,7 @@ class ClusterEvaluator:
         self.workers = workers or max(1, sum(client.nthreads().values()))
         self.discarded = 0  # generations guessed ahead, thrown away at an acceptance
         self.skipped = 0  # (no racing on a cluster: every game is played)
+        self.followed = 0  # (nor following: every mutant plays its game)
 
     def supersede(self, version: int) -> None:
         """Nothing to tell the workers: the driver cancels the abandoned generations."""

@@ -24,6 +24,7 @@ from pathlib import Path
 
 from anc_cli.evolve.climber import Candidate, ClimbState, Strategy
 from anc_cli.evolve.fitness import Evaluation, Problem, pooled, raced_out
+from anc_cli.evolve.follow import Recording, follow, record_game
 from anc_cli.evolve.race import GameCeiling, GameRace, Race, game_ceiling, race_ceilings
 from anc_cli.evolve.stop import StopRule
 from anc_cli.evolve.worker import (
@@ -73,10 +74,14 @@ class ClusterLost(ClusterError):
 class Evaluator:
     """Evaluates candidates in-process (``workers`` = 1) or in a pool of worker processes."""
 
-    def __init__(self, problem: Problem, workers: int = 1) -> None:
-        self.problem, self.workers = problem, max(1, workers)
+    def __init__(self, problem: Problem, workers: int = 1, follow: bool = True) -> None:
+        """``follow``: in-process, a mutant is first followed along its parent's replay
+        (:mod:`anc_cli.evolve.follow`), where the generation has one and one partner; the
+        run is the same either way."""
+        self.problem, self.workers, self.follow = problem, max(1, workers), follow
         self.discarded = 0  # generations guessed ahead, thrown away at an acceptance
         self.skipped = 0  # games not played to their end: their mutant was raced out
+        self.followed = 0  # mutants whose game was their parent's replay's: not played
         self._pool: Executor | None = None
         self._version = None  # the parent the run is at, shared with the workers
         self._out = None  # the mutants raced out lately (race_key), shared with the workers
@@ -116,7 +121,7 @@ class Evaluator:
         """Start evaluating ``candidates`` (in-process: when their results are asked for): one
         task per candidate and partner."""
         if self._pool is None:
-            return Running(self.problem, candidates, None)
+            return Running(self.problem, candidates, None, follow=self.follow)
         partners = range(self.problem.partners)
         return Running(self.problem, candidates,
                        [self._pool.submit(_evaluate_in_worker, c, k)
@@ -146,11 +151,14 @@ class Running:
     def __init__(self, problem: Problem, candidates: list[Candidate],
                  futures: list[Future] | None,
                  abandon: Callable[[Candidate], None] | None = None,
-                 post: Callable[[Candidate, float], None] | None = None) -> None:
+                 post: Callable[[Candidate, float], None] | None = None,
+                 follow: bool = False) -> None:
         self.problem, self.candidates, self.futures = problem, candidates, futures
         self.abandon = abandon  # tells the workers a candidate's games are not wanted
         self.post = post  # tells the workers a mutant's bar (its game raced within itself)
+        self.follow = follow  # (in-process) mutants followed along the parent's replay
         self.skipped = 0  # games not played to their end: their mutant was raced out
+        self.followed = 0  # mutants whose game was the replay's (anc_cli.evolve.follow)
 
     def post_bar(self, bar: float) -> None:
         """Tell the workers every mutant's bar is ``bar`` (in-process: nothing to tell)."""
@@ -184,13 +192,40 @@ class Running:
         return replays
 
     def _played(self, race: Race | None, game: GameRace | None) -> list[Evaluation]:
-        """In-process: the parent's replays first (they make the bar), then the mutants."""
-        if game is None:
+        """In-process: the parent's replays first (they make the bar, and with ``follow`` are
+        recorded), then the mutants."""
+        following = self.follow and self.problem.partners == 1
+        if game is None and not following:
             return [self._play(c, race) for c in self.candidates]
-        replays = {k: self._play(c, None) for k, c in enumerate(self.candidates) if c.parent}
-        bar = game.bar(list(replays.values()))
-        return [replays[k] if k in replays else self._play_raced(c, game.ceiling, bar)
+        recordings = {k: record_game(self.problem, c) for k, c in enumerate(self.candidates)
+                      if c.parent and following}
+        replays = {k: r.evaluation for k, r in recordings.items()} or \
+            {k: self._play(c, None) for k, c in enumerate(self.candidates) if c.parent}
+        bar = None if game is None else game.bar(list(replays.values()))
+        return [replays[k] if k in replays else
+                self._mutant(c, race, game, bar, list(recordings.values()))
                 for k, c in enumerate(self.candidates)]
+
+    def _mutant(self, candidate: Candidate, race: Race | None, game: GameRace | None,
+                bar: float | None, recordings: list[Recording]) -> Evaluation:
+        """In-process: a mutant's evaluation, followed along the generation's recorded replay
+        where it can be, else played (raced within its game against ``bar``, if given)."""
+        for recording in recordings:
+            if recording.noise != candidate.noise:
+                continue
+            watch = None if game is None else GameWatch(game.ceiling, lambda: bar)
+            try:
+                followed = follow(self.problem, candidate, recording, watch)
+            except RacedOutGame as out:
+                self.skipped += 1
+                self.followed += 1
+                return out.evaluation(candidate)
+            if followed is not None:
+                self.followed += 1
+                return followed
+        if game is None:
+            return self._play(candidate, race)
+        return self._play_raced(candidate, game.ceiling, bar)
 
     def _play_raced(self, candidate: Candidate, ceiling: GameCeiling, bar: float) -> Evaluation:
         """In-process: a mutant's one game, stopped once ``bar`` is out of its reach."""
@@ -305,6 +340,7 @@ def run(climber: Strategy, evaluator: Evaluator, stop: StopRule, *,
                 GameRace(ceiling, state.parent_score, state.parent_samples, climber.cfg)
             results = generation.results(bar, game)
             evaluator.skipped += generation.skipped
+            evaluator.followed += generation.followed
             if climber.tell(generation.candidates, results):
                 evaluator.supersede(climber.state.version)
                 evaluator.discarded += len(flight)

@@ -156,10 +156,11 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
         run(climber, evaluator, stop,
             elapsed_s=elapsed, checkpoint=checkpoint,
             checkpoint_every_s=request.checkpoint_every_s, on_generation=progress)
-    # how much look-ahead this leg threw away, and how many games of raced-out mutants it did
-    # not play (both depend on the workers, never the result)
+    # how much look-ahead this leg threw away, how many games of raced-out mutants it did not
+    # play, and how many mutants it followed along their parent's replay, not played (each
+    # depends on the workers, never the result)
     return dict(summary, lookahead_discarded=evaluator.discarded,
-                games_raced_out=evaluator.skipped)
+                games_raced_out=evaluator.skipped, games_followed=evaluator.followed)
 
 
 def stop_rule(request: EvolveRequest, problem: Problem) -> StopRule:
