@@ -13,7 +13,8 @@ from PIL import Image
 from anc_cli.brain.controller import NETS
 from anc_cli.cli import app
 from anc_cli.config import ControllerConfig
-from anc_cli.report.figures import FIGURES
+from anc_cli.report.collect import collect
+from anc_cli.report.figures import FIGURES, height_replays
 from anc_cli.store.evolution import read_evolution
 
 ROOT = Path(__file__).parent.parent
@@ -81,6 +82,17 @@ def test_report_writes_valid_figures_and_pages(runner, pipeline, tmp_path):
     markdown = (out / "report.md").read_text()
     assert all(f"]({name})" in markdown for name in summary["figures"].values())
     assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_the_ball_height_figure_draws_the_games_not_the_no_ball_replay(pipeline):
+    """The --no-ball replay parks the ball on the floor for its whole length: it is no game,
+    and drawn beside the games it read as an evolved robot whose ball lay on the floor."""
+    found = collect(pipeline)
+    every = found.replays["low"]
+    drawn = height_replays(found, "low")
+    assert any(not r.with_ball for r in every)
+    assert [r.controller for r in drawn] == ["anc", "straight", "wave"]
+    assert all(r.with_ball for r in drawn)
 
 
 def test_report_names_the_experiment_and_the_findings(runner, pipeline, tmp_path):

@@ -18,6 +18,7 @@ from anc_cli.report import generalisation
 from anc_cli.report.collect import (
     EXPERIMENTS,
     Collection,
+    Trajectory,
     activity_totals,
     flop5_occupancy,
 )
@@ -76,15 +77,22 @@ def fitness_history(found: Collection, out: Path) -> str | None:
     return _save(fig, out, "fitness.png")
 
 
+def height_replays(found: Collection, trace: str) -> list[Trajectory]:
+    """The replays of ``trace`` whose ball is in play (a ``--no-ball`` replay parks it on the
+    floor, out of reach: it is not a game), the evolved robot first, then the baselines."""
+    order = list(CONTROLLER_STYLE)
+    return sorted((r for r in found.replays.get(trace, ()) if r.with_ball),
+                  key=lambda r: order.index(r.controller) if r.controller in order else 9)
+
+
 def ball_height(found: Collection, out: Path) -> str | None:
     """Ball height over time for the evolved robot and the baselines, one panel per trace."""
-    traces = [t for t in found.experiments if found.replays.get(t)]
+    traces = [t for t in found.experiments if height_replays(found, t)]
     if not traces:
         return None
     fig, axes = _panels(len(traces), width=5, height=4, sharey=True)
     for ax, trace in zip(axes, traces, strict=True):
-        replays = sorted(found.replays[trace], key=lambda r: list(CONTROLLER_STYLE).index(
-            r.controller) if r.controller in CONTROLLER_STYLE else 9)
+        replays = height_replays(found, trace)
         for replay in replays:
             name, colour, style = CONTROLLER_STYLE.get(replay.controller,
                                                        (replay.controller, "k", "-"))
