@@ -8,7 +8,9 @@ from the old parent and are thrown away, and the next ones are asked again. So t
 not depend on the number of workers. Against several partners each candidate's games are tasks
 of their own, pooled when the generation's results are asked for. Against one partner a
 mutant's game is raced within itself (:class:`anc_cli.evolve.race.GameCeiling`): a worker
-stops it once the bar the driver has posted for it is out of its reach.
+stops it once the bar the driver has posted for it is out of its reach. In-process, with the
+parent replayed, a mutant is first followed along the recorded replay
+(:mod:`anc_cli.evolve.follow`), and played only if its commands differ from the replay's.
 """
 
 from __future__ import annotations
@@ -197,10 +199,11 @@ class Running:
         following = self.follow and self.problem.partners == 1
         if game is None and not following:
             return [self._play(c, race) for c in self.candidates]
-        recordings = {k: record_game(self.problem, c) for k, c in enumerate(self.candidates)
-                      if c.parent and following}
-        replays = {k: r.evaluation for k, r in recordings.items()} or \
-            {k: self._play(c, None) for k, c in enumerate(self.candidates) if c.parent}
+        parents = [k for k, c in enumerate(self.candidates) if c.parent]
+        recordings = {k: record_game(self.problem, self.candidates[k]) for k in parents} \
+            if following else {}
+        replays = {k: recordings[k].evaluation if following else
+                   self._play(self.candidates[k], None) for k in parents}
         bar = None if game is None else game.bar(list(replays.values()))
         return [replays[k] if k in replays else
                 self._mutant(c, race, game, bar, list(recordings.values()))
