@@ -20,8 +20,9 @@ DRAWS ?= 12  # fresh noise draws each evolved robot is also played on (learnt, o
 # options): low and high are make all's experiments 2 and 1 (a win scored at the gap's exit
 # plus 2 cm per bend-second saved, counted at the bending's rate over the trace's time, and
 # 0.15 bend-seconds spent for each second the win takes; the 5-flop's ball weight evolved
-# from 0, the touch gene and the latch: 194 genes; the low run starts a climb again when it has not won after 200 mutants; the high run
-# compares winners to 1 cm, the parent replayed beside each mutant), partners make all's
+# from 0, the touch gene and the latch: 194 genes; the low run starts a climb again when it
+# has not won after 200 mutants; the high run compares winners to 1 cm, the parent replayed
+# beside each mutant), partners make all's
 # partner-pool robots, paper-low and paper-high the paper's budgets (make paper). Options in
 # EVOLVE_EXTRA go beside the preset and override it (EVOLVE_EXTRA="--children 4"); docs:
 # docs/experiments.md, "Where the experiments stand"

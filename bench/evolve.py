@@ -142,15 +142,21 @@ def racing_side_by_side() -> tuple[float, float, int]:
     return raced_and_not(p, cfg, layout.ravel(blocks))
 
 
+def busy_experiment() -> tuple[EvolveConfig, Problem]:
+    """Experiment 1's climber (``--preset high``) and its problem: the busy trace alone, the
+    golden nets, seed 0."""
+    from anc_cli.evolve.presets import PRESETS
+
+    cfg, wiring, _ = PRESETS["high"].configs()
+    return cfg, load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden",
+                             wiring, seed=0)[0]
+
+
 def racing_within_games_side_by_side() -> tuple[float, float, int]:
     """Mutants per second of ``EVALUATIONS`` mutants of experiment 1's run (``--preset
     high``, seed 0, its initial chromosome) on the busy trace alone, raced within their games
     and not (in turn, best of 3 each, one worker), and the games the raced run stopped."""
-    from anc_cli.evolve.presets import PRESETS
-
-    cfg, wiring, _ = PRESETS["high"].configs()
-    p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden", wiring,
-                     seed=0)[0]
+    cfg, p = busy_experiment()
     return raced_and_not(p, cfg, initial_of(p))
 
 
@@ -160,54 +166,45 @@ def following_side_by_side() -> tuple[float, float, int]:
     and not (in turn, best of 3 each, one worker; the same run either way, checked), and the
     mutants followed."""
     from anc_cli.brain.genome import TOUCH
-    from anc_cli.evolve.presets import PRESETS
 
-    cfg, wiring, _ = PRESETS["high"].configs()
-    p = load_problem((ROOT / "traces" / "high.h5",), ROOT / "tests" / "golden", wiring,
-                     seed=0)[0]
+    cfg, p = busy_experiment()
     layout = layout_of(p)
     blocks = layout.unravel(initial_of(p))
     blocks[TOUCH] = np.full_like(blocks[TOUCH], 5.0)  # above every summed reading: no wave
-    genes = layout.ravel(blocks)
-    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
-    widths, grows, followed, ends = cfg.widths(layout), cfg.grows(layout), [], {}
-
-    def seconds(follow: bool) -> float:
-        start = time.perf_counter()
-        climber = HillClimber(cfg, copy.deepcopy(state), 0, widths, grows)
-        with Evaluator(p, 1, follow=follow) as evaluator:
-            run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
-        ends[follow] = climber.state.history_evaluation
-        if follow:
-            followed.append(evaluator.followed)
-        return time.perf_counter() - start
-
-    best = side_by_side({"followed": lambda: seconds(True), "played": lambda: seconds(False)},
-                        3)
-    assert ends[True] == ends[False], "following changed the run"
-    return EVALUATIONS / best["followed"], EVALUATIONS / best["played"], followed[0]
+    return with_and_without(p, cfg, layout.ravel(blocks), "follow")
 
 
 def raced_and_not(p: Problem, cfg: EvolveConfig, genes: np.ndarray) -> tuple[float, float, int]:
     """Mutants per second of ``EVALUATIONS`` mutants of ``genes`` under ``cfg``, raced and
-    not (in turn, best of 3 each, one worker; the same run either way, checked), and the
-    games the raced run did not play to their end."""
-    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
-    widths, skipped, ends = cfg.widths(layout_of(p)), [], {}
+    not, and the games the raced run did not play to their end (:func:`with_and_without`)."""
+    return with_and_without(p, cfg, genes, "race")
 
-    def seconds(race: bool) -> float:
+
+def with_and_without(p: Problem, cfg: EvolveConfig, genes: np.ndarray, option: str
+                     ) -> tuple[float, float, int]:
+    """Mutants per second of ``EVALUATIONS`` mutants of ``genes`` under ``cfg`` with
+    ``option`` ("race": mutants raced; "follow": followed along the parent's replay) and
+    without (in turn, best of 3 each, one worker; the same run either way, checked), and
+    what the run with it counted: the games not played to their end, or the mutants
+    followed."""
+    state = ClimbState.start(genes, evaluate(p, genes, 0), cfg)
+    layout = layout_of(p)
+    widths, grows, counted, ends = cfg.widths(layout), cfg.grows(layout), [], {}
+
+    def seconds(on: bool) -> float:
         start = time.perf_counter()
-        climber = HillClimber(cfg, copy.deepcopy(state), 0, widths)
-        with Evaluator(p, 1) as evaluator:
-            run(climber, evaluator, StopRule(evaluations=EVALUATIONS), race=race)
-        ends[race] = climber.state.history_evaluation
-        if race:
-            skipped.append(evaluator.skipped)
+        climber = HillClimber(cfg, copy.deepcopy(state), 0, widths, grows)
+        with Evaluator(p, 1, follow=on or option != "follow") as evaluator:
+            run(climber, evaluator, StopRule(evaluations=EVALUATIONS),
+                race=on or option != "race")
+        ends[on] = climber.state.history_evaluation
+        if on:
+            counted.append(evaluator.skipped if option == "race" else evaluator.followed)
         return time.perf_counter() - start
 
-    best = side_by_side({"raced": lambda: seconds(True), "all": lambda: seconds(False)}, 3)
-    assert ends[True] == ends[False], "racing changed the run"
-    return EVALUATIONS / best["raced"], EVALUATIONS / best["all"], skipped[0]
+    best = side_by_side({"with": lambda: seconds(True), "without": lambda: seconds(False)}, 3)
+    assert ends[True] == ends[False], f"{option} changed the run"
+    return EVALUATIONS / best["with"], EVALUATIONS / best["without"], counted[0]
 
 
 def side_by_side(measures: dict[str, Callable[[], float]],

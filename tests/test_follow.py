@@ -96,7 +96,7 @@ def test_a_watch_sees_a_followed_game_as_it_sees_it_played(alone):
 
     play_candidate(alone, mutant, 0, watcher("played"))
     assert follow(alone, mutant, recording, watcher("followed")) is not None
-    assert seen["followed"] == seen["played"] and len(seen["played"]) == len(recording.ticks)
+    assert seen["followed"] == seen["played"] and len(seen["played"]) == len(recording.commands)
     ceiling = game_ceiling(alone, ALONE_TIMED)
     bar = ceiling.at(0.0, played_s=2.0)  # what a game that has played 2 s can still reach
     stopped = []

@@ -58,7 +58,8 @@ class Brain:
 @dataclass(frozen=True)
 class Sensed:
     """One tick's sensing (:meth:`NeuralController.sense`): the presence p, the position
-    predictor's q ((n,)) and the summed touch readings."""
+    predictor's q ((n,)) and the summed touch readings (0 where the wiring has no touch
+    gene, which reads none)."""
 
     presence: float
     position: np.ndarray
@@ -125,8 +126,9 @@ class NeuralController:
         """Step 1: what the pretrained nets make of the sensors. It depends on the world
         alone, not on the chromosome: every controller in this world senses the same."""
         sensors = world.sensors()
+        touch = float(sensors.sum()) if self.cfg.touch_gene else 0.0
         return Sensed(float(forward(self.brain.presence, sensors)[0]),
-                      forward(self.brain.position, sensors), float(sensors.sum()))
+                      forward(self.brain.position, sensors), touch)
 
     def decide(self, sensed: Sensed) -> np.ndarray:
         """Steps 2-5: the tick's muscle commands u, (n,), from what was sensed (the array

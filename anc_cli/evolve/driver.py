@@ -205,17 +205,15 @@ class Running:
         replays = {k: recordings[k].evaluation if following else
                    self._play(self.candidates[k], None) for k in parents}
         bar = None if game is None else game.bar(list(replays.values()))
-        return [replays[k] if k in replays else
-                self._mutant(c, race, game, bar, list(recordings.values()))
+        recording = next(iter(recordings.values()), None)  # (a generation replays it once)
+        return [replays[k] if k in replays else self._mutant(c, race, game, bar, recording)
                 for k, c in enumerate(self.candidates)]
 
     def _mutant(self, candidate: Candidate, race: Race | None, game: GameRace | None,
-                bar: float | None, recordings: list[Recording]) -> Evaluation:
+                bar: float | None, recording: Recording | None) -> Evaluation:
         """In-process: a mutant's evaluation, followed along the generation's recorded replay
         where it can be, else played (raced within its game against ``bar``, if given)."""
-        for recording in recordings:
-            if recording.noise != candidate.noise:
-                continue
+        if recording is not None and recording.noise == candidate.noise:
             watch = None if game is None else GameWatch(game.ceiling, lambda: bar)
             try:
                 followed = follow(self.problem, candidate, recording, watch)

@@ -36,17 +36,16 @@ from anc_cli.sim.wall import HumanAction
 
 @dataclass
 class Recording:
-    """One game as its controller saw and played it, tick by tick: what it sensed, the
-    commands u it sent ((n,) each), the human's keys, and the world's tick after each step;
-    the tick the ball was released at (None: never), the game's noise stream and partner, and
-    its evaluation (set once the game has ended)."""
+    """One game as its controller saw and played it, tick by tick (tick k's step leaves the
+    world at tick k + 1): what it sensed, the commands u it sent ((n,) each) and the human's
+    keys; the tick the ball was released at (None: never), the game's noise stream and
+    partner, and its evaluation (set once the game has ended)."""
 
     noise: int
     partner: int
     sensed: list[Sensed] = field(default_factory=list)
     commands: list[np.ndarray] = field(default_factory=list)
     keys: list[HumanAction] = field(default_factory=list)
-    ticks: list[int] = field(default_factory=list)
     release_tick: int | None = None
     evaluation: Evaluation | None = None
 
@@ -66,9 +65,8 @@ class _Recorder:
         return commands
 
     def after(self, world, action: HumanAction) -> None:
-        """After the tick's step: the keys played and the world's tick."""
+        """After the tick's step: the keys played, and the release."""
         self.recording.keys.append(action)
-        self.recording.ticks.append(world.tick)
         self.recording.release_tick = world.release_tick
 
 
@@ -120,8 +118,8 @@ def follow(problem: Problem, candidate: Candidate, recording: Recording,
     controller = make_controller(problem, candidate.genes, candidate.noise,
                                  partner=recording.partner)
     world = _FollowedWorld(0, recording.release_tick)
-    for sensed, commands, keys, tick in zip(recording.sensed, recording.commands,
-                                            recording.keys, recording.ticks, strict=True):
+    for tick, (sensed, commands, keys) in enumerate(
+            zip(recording.sensed, recording.commands, recording.keys, strict=True), start=1):
         if not np.array_equal(controller.decide(sensed), commands):
             return None
         if on_tick is not None:
