@@ -326,7 +326,8 @@ def partner_sweep(tmp_path_factory) -> Path:
     from anc_cli.sim.bots import record_bot
     from tests.test_partners import cut
 
-    sets, folder = tmp_path_factory.mktemp("sets"), tmp_path_factory.mktemp("sweep")
+    root = tmp_path_factory.mktemp("partner-sweep")
+    sets, folder = root / "sets", root / "sweep"
     for name, first in (("low", 101), ("high", 201)):
         (sets / name / "train").mkdir(parents=True)
         (sets / name / "held-out").mkdir()
@@ -336,13 +337,45 @@ def partner_sweep(tmp_path_factory) -> Path:
             bot, _ = record_bot(name, WorldConfig(), first + k, 12,
                                 spread="busy" if name == "high" else "wide")
             write_trace(sets / name / where / f"bot-{first + k}.h5", cut(bot), seed=first + k)
-        result = CliRunner().invoke(app, [
-            "sweep", "--seeds", "0-1", "--out-dir", str(folder / "partners" / name),
-            "--draws", "1", "--quiet", "--trace", str(sets / name / "train"),
-            "--held-out", str(sets / name / "held-out"), "--weights-dir", str(GOLDEN),
-            "--evaluations", "2", "--touch-gene", "--workers", "2"])
+        result = CliRunner().invoke(app, partner_sweep_args(sets, folder, name))
         assert result.exit_code == 0, result.output
     return folder
+
+
+def partner_sweep_args(sets: Path, folder: Path, name: str, *extra: str) -> list[str]:
+    """``anc sweep`` of seeds 0-1 of experiment ``name`` against ``sets/<name>/train``, each
+    best played against ``sets/<name>/held-out``, into ``folder/partners/<name>``."""
+    return ["sweep", "--seeds", "0-1", "--out-dir", str(folder / "partners" / name),
+            "--draws", "1", "--quiet", "--trace", str(sets / name / "train"),
+            "--held-out", str(sets / name / "held-out"), "--weights-dir", str(GOLDEN),
+            "--evaluations", "2", "--touch-gene", "--workers", "2", *extra]
+
+
+def test_a_partner_sweep_plays_the_held_out_set_on_fresh_draws_too(runner, partner_sweep,
+                                                                   tmp_path):
+    """The held-out partners are played on the run's noise and 2 fresh draws (the bar's); a
+    sweep asked for more draws plays them again, one asked for fewer skips its runs."""
+    from anc_cli.stages.partners import play_set
+
+    held = read_artefact(partner_sweep / "partners" / "low" / "seed-1.held-out.h5")
+    assert held.summary["fresh_draws"] == 2 and held.summary["traces"] == 2
+    sets = partner_sweep.parent / "sets"
+    direct = play_set(sorted((sets / "low" / "held-out").glob("*.h5")),
+                      partner_sweep / "partners" / "low" / "seed-1.h5", draws=2)
+    assert (held.summary["wins"], held.summary["fresh_wins"]) == (direct["wins"],
+                                                                  direct["fresh_wins"])
+    folder = tmp_path / "sweep"
+    shutil.copytree(partner_sweep / "partners" / "low", folder / "partners" / "low")
+    more = runner.invoke(app, [*partner_sweep_args(sets, folder, "low", "--held-out-draws",
+                                                   "3"), "--json"])
+    assert more.exit_code == 0, more.output
+    assert json.loads(more.stdout)["finished_now"] == 2
+    again = read_artefact(folder / "partners" / "low" / "seed-1.held-out.h5")
+    assert again.summary["fresh_draws"] == 3 and again.summary["wins"] == held.summary["wins"]
+    assert np.array_equal(again["games/rise"], held["games/rise"])
+    fewer = runner.invoke(app, [*partner_sweep_args(sets, folder, "low", "--held-out-draws",
+                                                    "1"), "--json"])
+    assert json.loads(fewer.stdout)["skipped"] == 2
 
 
 def test_partner_sweeps_are_judged_on_the_partners_they_never_met(runner, partner_sweep,
@@ -372,7 +405,8 @@ def test_partner_sweeps_are_judged_on_the_partners_they_never_met(runner, partne
     assert not any("state 3" in c for c in claims)  # the replay plays one partner only
     for name in ("high", "low"):
         bar = next(v for c, v in claims.items() if c.startswith(f"{name.capitalize()}-activity"))
-        met = [a.summary["win_rate"] >= 0.8 for a in games[name]]
+        met = [a.summary["win_rate"] >= 0.8 and a.summary["fresh_win_rate"] >= 0.8
+               for a in games[name]]
         assert bar["seeds"] == 2 and bar["share_holding"] == np.mean(met)
         assert bar["p_value"] == stats.binomtest(sum(met), 2, 0.5, alternative="greater").pvalue
     assert "wave activity on the held-out partners" in (tmp_path / "report.md").read_text()

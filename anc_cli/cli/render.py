@@ -210,7 +210,8 @@ def render_sweep(summary: dict[str, Any]) -> None:
                         f"{summary['skipped']} finished before", title_justify="left")
     columns = {"setting": "setting", "seed": "seed", "status": "was", "evaluations": "evals",
                "best_fitness": "best m", "won": "won", "first_win_evaluation": "1st win",
-               "fresh_wins": "fresh wins", "held_out_win_rate": "held-out"}
+               "fresh_wins": "fresh wins", "held_out_win_rate": "held-out",
+               "held_out_fresh_win_rate": "held-out fresh"}
     for column, heading in columns.items():
         table.add_column(heading, justify="left" if column in ("setting", "status")
                          else "right")

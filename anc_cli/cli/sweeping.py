@@ -31,7 +31,8 @@ from anc_cli.cli.app import (
 from anc_cli.cli.evolving import PANELS, preset_params, request_of
 from anc_cli.cli.render import render_sweep, sweep_progress
 from anc_cli.evolve.driver import TlsFiles
-from anc_cli.stages.sweep import parse_grid, parse_seeds, plan, run_sweep
+from anc_cli.stages.partners import trace_set
+from anc_cli.stages.sweep import Replays, parse_grid, parse_seeds, plan, run_sweep
 
 # evolve options a sweep sets itself, per run or for all
 SWEEPS_OWN = ("--seed", "--out", "--resume", "--workers", "--scheduler", "--tls-ca-file",
@@ -58,6 +59,10 @@ def sweep(
         "folders): the report's held-out wins.")] = None,
     draws: Annotated[int, typer.Option("--draws", min=0, help="Fresh noise draws each run's "
                                        "best is replayed on (the report's fresh wins).")] = 4,
+    held_out_draws: Annotated[int, typer.Option(
+        "--held-out-draws", min=0, help="Fresh noise draws each run's best plays the "
+        "held-out traces on besides the run's own (the report's held-out fresh wins; the "
+        "partners' bar asks for 2).")] = 2,
     workers: Annotated[int, typer.Option("--workers", min=1, help="Runs at once on local "
                                          "processes (default: all cores).")]
     = os.cpu_count() or 1,
@@ -88,8 +93,9 @@ def sweep(
     except ValueError as err:
         raise CliError(f"anc sweep: {err}") from None
     tls = TlsFiles(tls_ca_file, tls_cert, tls_key)
+    replays = Replays(draws, trace_set(held_out) if held_out else (), held_out_draws)
     with one_writer(out_dir, folder=True), sweep_progress(quiet, len(runs)) as progress:
-        summary = run_sweep(runs, held_out or [], draws, workers, scheduler, progress, tls)
+        summary = run_sweep(runs, replays, workers, scheduler, progress, tls)
     warn([w for result in summary["results"] for w in result.get("warnings", [])])
     summary["out_dir"] = str(out_dir)
     if as_json or quiet:

@@ -17,8 +17,9 @@ Runs evolved against a set of partners (``anc sweep --trace traces/high/train``)
 the set (``high/train``) and paired the same way, experiment by experiment, and judged as the
 pipeline's report judges its partner robots: experiment 1 by the wave on the held-out partners
 (their games' mean |u - 0.5|), and each robot by the partners issue's bar, at least
-:data:`~anc_cli.report.generalisation.HELD_OUT_BAR` of its held-out partners won, for more
-seeds than a coin would give (one-sided binomial).
+:data:`~anc_cli.report.generalisation.HELD_OUT_BAR` of its held-out partners won on the run's
+noise and of their games on fresh draws (``anc sweep --held-out-draws``, 2 by default), for
+more seeds than a coin would give (one-sided binomial).
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ MEASURES = {  # measure -> what it is
     "first_win_evaluation": "evaluations to the first win (runs that won)",
     "best_fitness": "best fitness, m",
     "held_out_win_rate": "share of held-out partners won",
+    "held_out_fresh_win_rate": "share of held-out partners' games won on fresh noise draws",
     "fresh_win_rate": "share of fresh noise draws won",
     "wave_activity": "wave activity, mean |u - 0.5|",
     "held_out_wave_activity": "wave activity on the held-out partners, mean |u - 0.5|",
@@ -139,6 +141,9 @@ def _measures(path: Path, run: Artefact) -> dict[str, float | None]:
         "first_win_evaluation": None if first_win is None else float(first_win),
         "best_fitness": float(run.summary["best_fitness"]),
         "held_out_win_rate": None if games is None else float(games.summary["win_rate"]),
+        "held_out_fresh_win_rate": (float(games.summary["fresh_win_rate"])
+                                    if games is not None and games.summary.get("fresh_draws")
+                                    else None),
         "fresh_win_rate": replay["fresh_wins"] / draws if draws else None,
         "wave_activity": float(replay["wave_activity"]),
         "held_out_wave_activity": (None if games is None
@@ -248,10 +253,17 @@ def _more_than_a_coin(claim: str, names: tuple[str, str], test: str,
 
 def _held_out_bar(group: Group, high: Group, low: Group) -> Verdict:
     """The partners issue's bar across seeds for ``group`` (``high`` or ``low``): the share
-    of seeds whose robot wins at least :data:`HELD_OUT_BAR` of its held-out partners."""
+    of seeds whose robot wins at least :data:`HELD_OUT_BAR` of its held-out partners on the
+    run's noise and, where they were played (``anc sweep --held-out-draws``), of their games
+    on fresh noise draws."""
+    rates = group.values["held_out_win_rate"]
+    fresh = group.values["held_out_fresh_win_rate"]
+    also = " on the run's noise and on fresh draws" if any(f is not None for f in fresh) else ""
     claim = (f"{group.experiment.capitalize()}-activity partners never met: the robot wins "
-             f"at least {100 * HELD_OUT_BAR:.0f} % of them")
-    met = group.measure("held_out_win_rate") >= HELD_OUT_BAR
+             f"at least {100 * HELD_OUT_BAR:.0f} % of them{also}")
+    met = np.array([rate >= HELD_OUT_BAR and (drawn is None or drawn >= HELD_OUT_BAR)
+                    for rate, drawn in zip(rates, fresh, strict=True) if rate is not None],
+                   dtype=bool)
     return _more_than_a_coin(claim, (high.name, low.name), "binomial (seeds > 1/2)", met)
 
 

@@ -8,7 +8,11 @@ under the sweep's folder (``DIR/<setting>/seed-<k>``; without a grid ``DIR/seed-
 
 - ``seed-<k>.h5``: the evolution artefact, exactly what ``anc evolve --seed k`` writes;
 - ``seed-<k>.replay.h5``: its best replayed (every tick, with ``draws`` fresh noise draws);
-- ``seed-<k>.held-out.h5``: its best against a held-out set of partners, when one is given.
+- ``seed-<k>.held-out.h5``: its best against a held-out set of partners, when one is given,
+  on the run's noise and on ``held_out_draws`` fresh draws (the partners issue's bar asks for
+  both).
+
+What is replayed, and on how many draws, is a :class:`Replays`.
 
 Running a sweep again continues the runs left unfinished and skips finished ones. The runs go
 to ``workers`` local processes, one run a process (each plays its own games), or to a Dask
@@ -38,7 +42,7 @@ from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import NO_TLS, TlsFiles
 from anc_cli.evolve.worker import die_with
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
-from anc_cli.stages.partners import play_set, set_inputs, trace_set
+from anc_cli.stages.partners import play_set, set_inputs
 from anc_cli.stages.replay import replay_evolved
 from anc_cli.store.evolution import read_evolution
 from anc_cli.store.format import read_artefact, read_header
@@ -175,25 +179,45 @@ def _configured(base: EvolveRequest, setting: Setting) -> tuple[EvolveConfig, Co
             dataclasses.replace(base.controller, **controller))
 
 
-def status(run: SweepRun, held_out: tuple[Path, ...]) -> str:
-    """``new``, ``unfinished`` (its evolution or replays are to be done) or ``finished``.
-    ArtefactError for a run's file that cannot be read."""
+@dataclass(frozen=True)
+class Replays:
+    """What each run's best is played on once it has evolved: its trace, on ``draws`` fresh
+    noise draws besides the run's own (``seed-K.replay.h5``), and the ``held_out`` traces, on
+    the run's noise and ``held_out_draws`` fresh draws (``seed-K.held-out.h5``; none without
+    a held-out set)."""
+
+    draws: int = 4
+    held_out: tuple[Path, ...] = ()
+    held_out_draws: int = 2
+
+    def wanted(self, run: SweepRun) -> dict[Path, int]:
+        """The run's replay files, each with the fresh draws it is to have."""
+        return {run.replay: self.draws,
+                **({run.held_out: self.held_out_draws} if self.held_out else {})}
+
+
+def status(run: SweepRun, replays: Replays) -> str:
+    """``new``, ``unfinished`` (its evolution or replays are to be done: a replay on fewer
+    fresh draws than ``replays`` asks is played again) or ``finished``. ArtefactError for a
+    run's file that cannot be read."""
     if not run.out.exists():
         return "new"
     if not read_evolution(run.out).done:
         return "unfinished"
-    wanted = [run.replay, *([run.held_out] if held_out else [])]
-    for path in wanted:
-        if path.exists():
-            read_artefact(path)  # a damaged one is said now, not replaced unseen
-    return "finished" if all(p.exists() for p in wanted) else "unfinished"
+    made = []
+    for path, draws in replays.wanted(run).items():
+        if path.exists():  # read whole: a damaged one is said now, not replaced unseen
+            made.append(read_artefact(path).summary.get("fresh_draws", 0) >= draws)
+        else:
+            made.append(False)
+    return "finished" if all(made) else "unfinished"
 
 
 # ------------------------------------------------------------------ one run
 Report = Callable[[str, dict[str, Any]], None]  # report(run's out, what it did)
 
 
-def finish_run(run: SweepRun, held_out: tuple[Path, ...], draws: int, report: Report,
+def finish_run(run: SweepRun, replays: Replays, report: Report,
                stop: threading.Event | Any, client: Any = None,
                cluster_workers: int | None = None) -> dict[str, Any]:
     """Evolve (or resume) one run to its end, then replay its best: returns its figures."""
@@ -208,10 +232,10 @@ def finish_run(run: SweepRun, held_out: tuple[Path, ...], draws: int, report: Re
                                   "best_fitness": state.best().fitness})
 
     summary = evolve_experiment(run.request, progress, client, cluster_workers)
-    replay_evolved(run.out, draws=draws).write(run.replay)
-    if held_out:
-        games = play_set(held_out, run.out, draws=0)
-        write_partners(run.held_out, games, set_inputs(held_out, run.out))
+    replay_evolved(run.out, draws=replays.draws).write(run.replay)
+    if replays.held_out:
+        games = play_set(replays.held_out, run.out, draws=replays.held_out_draws)
+        write_partners(run.held_out, games, set_inputs(replays.held_out, run.out))
     figures = figures_of(run, summary)
     report(str(run.out), dict(figures, done=True))
     return figures
@@ -228,22 +252,24 @@ def figures_of(run: SweepRun, summary: dict[str, Any] | None = None) -> dict[str
                "fresh_wins": read_header(run.replay)["summary"].get("fresh_wins"),
                "warnings": summary.get("warnings", [])}
     if run.held_out.exists():
-        figures["held_out_win_rate"] = read_header(run.held_out)["summary"]["win_rate"]
+        held = read_header(run.held_out)["summary"]
+        figures["held_out_win_rate"] = held["win_rate"]
+        if held.get("fresh_draws"):
+            figures["held_out_fresh_win_rate"] = held["fresh_win_rate"]
     return figures
 
 
 # ------------------------------------------------------------------ the sweep
-def run_sweep(runs: list[SweepRun], held_out: list[Path], draws: int, workers: int,
+def run_sweep(runs: list[SweepRun], replays: Replays, workers: int,
               scheduler: str | None, report: Report,
               tls: TlsFiles = NO_TLS) -> dict[str, Any]:
     """Run every unfinished run of ``runs`` (``workers`` at once locally, or on the cluster
-    at ``scheduler``); returns the sweep's summary. ``report(out, figures)`` is called here,
-    in this thread, as runs go on and end. KeyboardInterrupt once the runs under way have
-    stopped at their last checkpoints. ``tls``: the certificates for a ``tls://``
-    scheduler."""
-    held = trace_set(held_out) if held_out else ()
+    at ``scheduler``), each replayed as ``replays`` says; returns the sweep's summary.
+    ``report(out, figures)`` is called here, in this thread, as runs go on and end.
+    KeyboardInterrupt once the runs under way have stopped at their last checkpoints.
+    ``tls``: the certificates for a ``tls://`` scheduler."""
     runs = [_placed(run, scheduler) for run in runs]
-    statuses = {run.out: status(run, held) for run in runs}
+    statuses = {run.out: status(run, replays) for run in runs}
     todo = [run for run in runs if statuses[run.out] != "finished"]
     results: dict[Path, dict[str, Any]] = {}
     for run in runs:
@@ -252,7 +278,7 @@ def run_sweep(runs: list[SweepRun], held_out: list[Path], draws: int, workers: i
             report(str(run.out), dict(results[run.out], done=True))
     if todo:
         with _runner(len(todo), workers, scheduler, tls) as runner:
-            futures = {runner.submit(run, held, draws): run for run in todo}
+            futures = {runner.submit(run, replays): run for run in todo}
             try:
                 for future in runner.as_done(futures, report):
                     results[futures[future].out] = future.result()
@@ -283,10 +309,10 @@ class _Runner:
         self._reports: list[tuple[str, dict]] = []  # from the runs' threads (cluster)
         self._lock = threading.Lock()
 
-    def submit(self, run: SweepRun, held: tuple[Path, ...], draws: int) -> Future:
+    def submit(self, run: SweepRun, replays: Replays) -> Future:
         if self.client is None:
-            return self.pool.submit(_run_in_process, run, held, draws)
-        return self.pool.submit(finish_run, run, held, draws, self._keep, self.stop,
+            return self.pool.submit(_run_in_process, run, replays)
+        return self.pool.submit(finish_run, run, replays, self._keep, self.stop,
                                 self.client, self.cluster_workers)
 
     def _keep(self, out: str, figures: dict[str, Any]) -> None:
@@ -348,7 +374,7 @@ def _init_process(stop, queue, parent: int) -> None:
     die_with(parent)
 
 
-def _run_in_process(run: SweepRun, held: tuple[Path, ...], draws: int) -> dict[str, Any]:
+def _run_in_process(run: SweepRun, replays: Replays) -> dict[str, Any]:
     queue = _PROCESS_QUEUE
-    return finish_run(run, held, draws, lambda out, figures: queue.put((out, figures)),
+    return finish_run(run, replays, lambda out, figures: queue.put((out, figures)),
                       _PROCESS_STOP)
