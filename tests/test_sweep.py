@@ -412,6 +412,15 @@ def test_partner_sweeps_are_judged_on_the_partners_they_never_met(runner, partne
     assert "wave activity on the held-out partners" in (tmp_path / "report.md").read_text()
 
 
+def test_the_strip_plots_colour_each_experiment_whether_trace_or_set():
+    from anc_cli.report.sweep import Group
+    from anc_cli.report.sweep_document import colour
+
+    assert [colour(Group(n, t, {})) for n, t in (("a", "high"), ("b", "high/train"),
+                                                  ("c", "low"), ("d", "low/train"))] == [
+        "tab:red", "tab:red", "tab:blue", "tab:blue"]
+
+
 def test_a_set_and_a_trace_of_one_experiment_are_not_paired():
     from anc_cli.report.sweep import Group, _pairs
 

@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from anc_cli.atomic import atomic_path, one_writer, write_text
+from anc_cli.report.generalisation import HELD_OUT_BAR
 from anc_cli.report.sweep import MEASURES, Group, groups, statistics
 from anc_cli.report.table import md, verdict
 from anc_cli.store.format import ArtefactError
@@ -20,6 +21,8 @@ from anc_cli.store.format import ArtefactError
 FIGURE = "sweep-measures.png"
 DPI = 110
 TITLE_CHARS = 46  # a panel title's line, characters: a 3.2-inch panel holds some 48 at 9 pt
+SHARES = ("held_out_win_rate", "held_out_fresh_win_rate", "fresh_win_rate", "state3_share")
+BARRED = ("held_out_win_rate", "held_out_fresh_win_rate")  # the partners bar is drawn on these
 
 
 @dataclass
@@ -63,19 +66,32 @@ def strip_plot(found: list[Group], out: Path) -> str:
             values = group.measure(measure)
             if values.size:
                 ax.scatter(x + np.linspace(-0.12, 0.12, values.size), values, s=16,
-                           alpha=0.7, color="tab:red" if group.trace == "high" else "tab:blue")
+                           alpha=0.7, color=colour(group))
                 ax.hlines(np.median(values), x - 0.3, x + 0.3, color="black", linewidth=2)
         ax.set_xticks(range(len(found)), [g.name for g in found], rotation=20, fontsize=8)
         # wrapped: a long name ran past its panel (held-out wave on a 3-column figure)
         ax.set_title(textwrap.fill(MEASURES[measure], TITLE_CHARS), fontsize=9)
         ax.grid(axis="y", alpha=0.3)
+        if measure in SHARES:  # on one scale: 0.85 against 1.0 is not a panel's height apart
+            ax.set_ylim(-0.04, 1.04)
+        if measure in BARRED:
+            ax.axhline(HELD_OUT_BAR, color="gold", ls="--", lw=1)
+            ax.annotate(f"bar {100 * HELD_OUT_BAR:.0f} %", (0.99, HELD_OUT_BAR), fontsize=7,
+                        xycoords=("axes fraction", "data"), ha="right", va="top",
+                        color="goldenrod")
     for ax in axes[len(measures):]:
         ax.set_visible(False)
-    fig.suptitle("Each seed a dot, each group's median a bar (red: high trace, blue: low)",
-                 fontsize=10)
+    fig.suptitle("Each seed a dot, each group's median a bar (red: the busy human's "
+                 "experiment, high; blue: the passive one's, low)", fontsize=10)
     with atomic_path(out / FIGURE) as tmp:
         fig.savefig(tmp, format="png", dpi=DPI)
     return FIGURE
+
+
+def colour(group: Group) -> str:
+    """A group's dots: red for the busy human's experiment (its trace or its set of
+    partners), blue for the passive one's."""
+    return "tab:red" if group.experiment == "high" else "tab:blue"
 
 
 def _number(value: Any, digits: int = 3) -> str:
