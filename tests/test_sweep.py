@@ -237,6 +237,7 @@ def test_the_report_of_a_sweep_tests_the_findings_across_seeds(runner, experimen
     assert {"report.md", "index.html", "sweep-measures.png"} <= {p.name for p in
                                                                  tmp_path.iterdir()}
     assert "Mann-Whitney U" in (tmp_path / "report.md").read_text()
+    assert "Settings compared" not in (tmp_path / "index.html").read_text()  # no pair of one trace
 
 
 def _replay_figures(path: Path) -> dict:
@@ -274,7 +275,8 @@ def test_settings_side_by_side_are_compared_measure_by_measure(runner, short_tra
     assert sweep["groups"]["cma"]["strategy"] == "cma" and sweep["verdicts"] == []
     fitness = next(c for c in sweep["comparisons"] if c["measure"] == "best_fitness")
     assert sorted(fitness["groups"]) == ["cma", "hill"] and 0.0 <= fitness["p_value"] <= 1.0
-    assert "Settings compared" in (tmp_path / "r" / "report.md").read_text()
+    for page in ("report.md", "index.html"):
+        assert "Settings compared" in (tmp_path / "r" / page).read_text()
 
 
 def test_a_run_of_another_experiment_in_the_folder_is_one_line(runner, short_trace, tmp_path):

@@ -162,6 +162,9 @@ def page(made: SweepReport) -> str:
                 + "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>"
                           for row in rows) + "</table>")
 
+    comparisons = comparison_rows(made.stats)
+    compared = (f"<h2>Settings compared</h2>{table(COMPARISON_HEAD, comparisons)}"
+                if comparisons else "")  # as report.md: no empty table without a pair
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>anc report: a sweep</title>
 <style>
@@ -173,7 +176,7 @@ img {{ max-width: 100%; }}
 <h1>anc report: a sweep</h1>
 <p>Runs from <code>{e(str(made.folder))}</code>: {len(made.stats['groups'])} groups of seeds.</p>
 <h2>The paper's findings across seeds</h2>{table(VERDICT_HEAD, verdict_rows(made.stats))}
-<h2>Settings compared</h2>{table(COMPARISON_HEAD, comparison_rows(made.stats))}
+{compared}
 <h2>Each group's measures</h2>{table(MEASURE_HEAD, measure_rows(made.stats))}
 <h2>Figures</h2><figure><img src='{e(made.figures['measures'])}' alt='measures'></figure>
 </body></html>
