@@ -276,7 +276,8 @@ def test_settings_side_by_side_are_compared_measure_by_measure(runner, short_tra
     fitness = next(c for c in sweep["comparisons"] if c["measure"] == "best_fitness")
     assert sorted(fitness["groups"]) == ["cma", "hill"] and 0.0 <= fitness["p_value"] <= 1.0
     for page in ("report.md", "index.html"):
-        assert "Settings compared" in (tmp_path / "r" / page).read_text()
+        text = (tmp_path / "r" / page).read_text()
+        assert "Settings compared" in text and "No pair of experiments" in text
 
 
 def test_a_run_of_another_experiment_in_the_folder_is_one_line(runner, short_trace, tmp_path):

@@ -267,7 +267,8 @@ def _held_out_bar(group: Group, high: Group, low: Group) -> Verdict:
     return _more_than_a_coin(claim, (high.name, low.name), "binomial (seeds > 1/2)", met)
 
 
-COMPARED = ("first_win_evaluation", "best_fitness", "held_out_win_rate")
+COMPARED = ("first_win_evaluation", "best_fitness", "held_out_win_rate",
+            "held_out_fresh_win_rate")
 
 
 def comparisons(found: list[Group]) -> list[dict[str, Any]]:

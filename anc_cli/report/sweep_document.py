@@ -127,6 +127,7 @@ def comparison_rows(stats: dict[str, Any]) -> list[list[str]]:
 COMPARISON_HEAD = ["groups", "measure", "medians", "p (Mann-Whitney U)", "A12", "at 5 %"]
 MEASURE_HEAD = ["group", "measure", "n", "median", "IQR", "95 % CI of the median"]
 VERDICT_HEAD = ["finding", "high vs low", "test", "p", "A12", "seeds it holds for", "verdict"]
+NO_PAIR = "No pair of experiments (high and low runs of one setting) to compare."
 
 
 def markdown(made: SweepReport) -> str:
@@ -135,9 +136,7 @@ def markdown(made: SweepReport) -> str:
              f"{len(made.stats['groups'])} groups of seeds"
              + (f"; {waiting} runs still under way, left out." if waiting else "."), "",
              "## The paper's findings across seeds", ""]
-    lines += _md_table(VERDICT_HEAD, verdict_rows(made.stats)) or ["No pair of experiments "
-                                                                   "(high and low runs of one "
-                                                                   "setting) to compare.", ""]
+    lines += _md_table(VERDICT_HEAD, verdict_rows(made.stats)) or [NO_PAIR, ""]
     comparisons = comparison_rows(made.stats)
     if comparisons:
         lines += ["## Settings compared (groups of one trace side by side)", "",
@@ -162,7 +161,8 @@ def page(made: SweepReport) -> str:
                 + "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>"
                           for row in rows) + "</table>")
 
-    comparisons = comparison_rows(made.stats)
+    verdicts, comparisons = verdict_rows(made.stats), comparison_rows(made.stats)
+    found = table(VERDICT_HEAD, verdicts) if verdicts else f"<p>{e(NO_PAIR)}</p>"
     compared = (f"<h2>Settings compared</h2>{table(COMPARISON_HEAD, comparisons)}"
                 if comparisons else "")  # as report.md: no empty table without a pair
     return f"""<!DOCTYPE html>
@@ -175,7 +175,7 @@ img {{ max-width: 100%; }}
 </style></head><body>
 <h1>anc report: a sweep</h1>
 <p>Runs from <code>{e(str(made.folder))}</code>: {len(made.stats['groups'])} groups of seeds.</p>
-<h2>The paper's findings across seeds</h2>{table(VERDICT_HEAD, verdict_rows(made.stats))}
+<h2>The paper's findings across seeds</h2>{found}
 {compared}
 <h2>Each group's measures</h2>{table(MEASURE_HEAD, measure_rows(made.stats))}
 <h2>Figures</h2><figure><img src='{e(made.figures['measures'])}' alt='measures'></figure>
