@@ -204,12 +204,10 @@ def status(run: SweepRun, replays: Replays) -> str:
         return "new"
     if not read_evolution(run.out).done:
         return "unfinished"
-    made = []
-    for path, draws in replays.wanted(run).items():
-        if path.exists():  # read whole: a damaged one is said now, not replaced unseen
-            made.append(read_artefact(path).summary.get("fresh_draws", 0) >= draws)
-        else:
-            made.append(False)
+    # every file read whole (a list, not a short-circuit): a damaged one is said now, not
+    # replaced unseen
+    made = [path.exists() and read_artefact(path).summary.get("fresh_draws", 0) >= draws
+            for path, draws in replays.wanted(run).items()]
     return "finished" if all(made) else "unfinished"
 
 
