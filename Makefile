@@ -105,10 +105,11 @@ $(foreach t,low high,$(eval $(call partner_rules,$(t))))
 # wave starts on the touch of the release, the touch gene's and W3's steps widening while the
 # climber stalls, a win's effort gain to 1 cm, and a climb that has won no game after 150
 # mutants started again, and a run ended once its parent scores the most any robot can (every
-# game won standing straight: the busy partners' robot, long before its 400 mutants)
-# (docs/partners.md; anc evolve --preset partners). The training sets hold 8 bots and 4
-# games played by hand. `make all` makes both (up to 400 mutants each on two cores, their
-# mutants raced); `make partners` makes just them
+# game won standing straight: the busy partners' robot, long before its 400 mutants), four
+# mutants a generation (a (1+4) climber: docs/partners.md, "(1+4): make all's partner runs";
+# anc evolve --preset partners). The training sets hold 8 bots and 4 games played by hand.
+# `make all` makes both (up to 400 mutants each on two cores, their mutants raced); `make
+# partners` makes just them
 PARTNER_RUNS := $(ART)/evolved-low-partners.h5 $(ART)/evolved-high-partners.h5
 partners: $(PARTNER_RUNS) $(PARTNER_REPLAYS_low) $(PARTNER_REPLAYS_high)
 

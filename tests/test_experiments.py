@@ -150,7 +150,8 @@ def test_with_specs_192_genes_only_the_bending_differs(evolved):
 # training partners (8 bots, 4 games by hand), with the touch gene, the latch and the
 # initiator gene from 0, the touch and W3 steps widening after every 25 mutants without a
 # better score, a win's effort gain to 1 cm, a climb that has won no game after 150 mutants
-# started again, and the run ended once its parent scores the most any robot can
+# started again, four mutants a generation, and the run ended once its parent scores the
+# most any robot can
 PARTNER_CLIMBER, PARTNER_CONTROLLER, PARTNER_BUDGET = PRESETS["partners"].configs()
 HELD_OUT_DRAWS = 2  # make all's partner replays' --draws
 HELD_OUT_BAR = 0.8  # issue 17: at least this share of the held-out partners won

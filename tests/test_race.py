@@ -397,9 +397,9 @@ def test_a_run_ends_once_its_parent_scores_the_most_any_can(busy):
 def test_with_the_parent_replayed_a_run_ends_once_three_replays_score_the_most(busy):
     """Under --compare mean a parent at the most is kept, not replaced by the mutants that tie
     it, so its replays build its mean: the run ends once 3 of them (its own draw and two
-    replays) average the most, two generations in. Without the bound, each tie replaces the
-    parent and starts its mean again from one draw."""
-    cfg = dataclasses.replace(PARTNERS, compare="mean", restart_unwon=0)
+    replays) average the most, two generations of one mutant in. Without the bound, each tie
+    replaces the parent and starts its mean again from one draw."""
+    cfg = dataclasses.replace(PARTNERS, compare="mean", restart_unwon=0, children=1)
     most = most_score(busy, cfg)
     (fired, held), (spent, went_on) = stander_runs(busy, cfg)
     assert held.evaluations == 2 and held.accepted == 0 and held.parent_samples == 3

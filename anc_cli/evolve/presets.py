@@ -33,10 +33,13 @@ SINGLE_TRACE = {**CLIMBER, "effort_basis": "rate", "effort_clock": 0.15, "touch_
 # partners, 4 of them games by hand, some first climbs never win one: "People among the
 # training partners"); and a run that scores the most any can (every game won standing
 # straight) ends there, as the busy partners' robots do long before their 400 mutants
-# ("What it costs")
+# ("What it costs"); each generation 4 mutants of the parent, the best kept if it scores at
+# least the parent's (a (1+4) climber: at 400 evaluations, as the (1+1) spends them, it
+# clears the passive partners' bar for 10 seeds of 10 where (1+1) clears it for 9 and (1+1)
+# without restarts for 7: "Candidates at equal budgets")
 PARTNERS = {"touch_gene": True, "latch_weight": 1.0, "ball_weight": 0.0, "touch_patience": 25,
             "w3_patience": 25, "effort_resolution": 0.01, "restart_unwon": 150,
-            "until_unbeatable": True}
+            "until_unbeatable": True, "children": 4}
 
 
 @dataclass(frozen=True)
