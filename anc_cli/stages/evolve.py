@@ -285,15 +285,28 @@ def _first_win(state: ClimbState) -> int | None:
     return None
 
 
+def _differences(recorded: Any, asked: Any) -> str:
+    """The options two configs of one dataclass set apart, by their flags: ``--children 1, not
+    4``, ``--touch-gene off, not on`` (a preset changed since a run began is named by what it
+    changed)."""
+    def typed(value: Any) -> str:
+        return ("on" if value else "off") if isinstance(value, bool) else str(value)
+
+    return "; ".join(f"--{f.name.replace('_', '-')} {typed(getattr(recorded, f.name))}, not "
+                     f"{typed(getattr(asked, f.name))}" for f in dataclasses.fields(recorded)
+                     if getattr(recorded, f.name) != getattr(asked, f.name))
+
+
 def _resumable(request: EvolveRequest, inputs: list[InputRef]) -> EvolutionRecord:
     """The run stored at ``request.out``, if it is the same experiment (else ArtefactError)."""
     record = read_evolution(request.out)
     if record.seed != request.seed:
         raise ArtefactError(record.path, f"was run with --seed {record.seed}, not {request.seed}")
-    if record.evolve != request.evolve:
-        raise ArtefactError(record.path, f"was run with {record.evolve}, not {request.evolve}")
-    if record.controller != request.controller:
-        raise ArtefactError(record.path, "was run with another controller config")
+    for recorded_config, asked in ((record.evolve, request.evolve),
+                                   (record.controller, request.controller)):
+        if recorded_config != asked:
+            raise ArtefactError(record.path, f"was run with {_differences(recorded_config, asked)}"
+                                             " (--resume continues the same run only)")
     recorded = {(ref.kind, Path(ref.path).name): ref.sha256 for ref in record.inputs}
     traces = [Path(ref.path).name for ref in record.inputs if ref.kind == "trace"]
     if traces != [Path(ref.path).name for ref in inputs if ref.kind == "trace"]:
