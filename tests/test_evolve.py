@@ -973,7 +973,7 @@ def test_the_initiator_gene_is_evolved_stored_and_replayed(runner, short_trace, 
     before = out.read_bytes()
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, out, "--evaluations",
                                                          "31", "--resume")))
-    assert "was run with --initiator-gene on, not off" in line and out.read_bytes() == before
+    assert "was run with initiator_gene on, not off" in line and out.read_bytes() == before
 
 
 def test_the_ball_weight_is_set_stored_and_replayed(runner, short_trace, tmp_path):
@@ -994,7 +994,7 @@ def test_the_ball_weight_is_set_stored_and_replayed(runner, short_trace, tmp_pat
     before = fixed.read_bytes()
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, fixed, "--evaluations",
                                                          "7", "--resume")))
-    assert "was run with --ball-weight 0.0, not 0.2" in line and fixed.read_bytes() == before
+    assert "was run with ball_weight 0.0, not 0.2" in line and fixed.read_bytes() == before
     line = one_error_line(runner.invoke(app, evolve_args(short_trace, tmp_path / "n.h5",
                                                          "--evaluations", "2",
                                                          "--ball-weight", "-1")))
@@ -1091,11 +1091,11 @@ def test_resume_refuses_a_changed_trace_or_climber_and_keeps_the_file(runner, sh
     before = out.read_bytes()
     climber = one_error_line(runner.invoke(app, evolve_args(trace, out, "--evaluations", "4",
                                                             "--children", "2", "--resume")))
-    assert climber.endswith("was run with --children 1, not 2 (--resume continues the same run "
+    assert climber.endswith("was run with children 1, not 2 (--resume continues the same run "
                             "only)")
     controller = one_error_line(runner.invoke(app, evolve_args(trace, out, "--evaluations", "4",
                                                                "--touch-gene", "--resume")))
-    assert "was run with --touch-gene off, not on" in controller
+    assert "was run with touch_gene off, not on" in controller
     changed = read_trace(trace)
     write_trace(trace, dataclasses.replace(changed, move=-changed.move), seed=1)
     line = one_error_line(runner.invoke(app, evolve_args(trace, out, "--evaluations", "4",

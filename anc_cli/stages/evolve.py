@@ -286,13 +286,14 @@ def _first_win(state: ClimbState) -> int | None:
 
 
 def _differences(recorded: Any, asked: Any) -> str:
-    """The options two configs of one dataclass set apart, by their flags: ``--children 1, not
-    4``, ``--touch-gene off, not on`` (a preset changed since a run began is named by what it
-    changed)."""
+    """The settings two configs of one dataclass set apart, by their field names (most are
+    ``anc evolve`` options, ``--children`` for ``children``; a few only a world file or the
+    library sets): ``children 1, not 4``, ``touch_gene off, not on``. A preset changed since
+    a run began is named by what it changed."""
     def typed(value: Any) -> str:
         return ("on" if value else "off") if isinstance(value, bool) else str(value)
 
-    return "; ".join(f"--{f.name.replace('_', '-')} {typed(getattr(recorded, f.name))}, not "
+    return "; ".join(f"{f.name} {typed(getattr(recorded, f.name))}, not "
                      f"{typed(getattr(asked, f.name))}" for f in dataclasses.fields(recorded)
                      if getattr(recorded, f.name) != getattr(asked, f.name))
 
