@@ -111,6 +111,13 @@ class ControllerConfig:
         return dataclasses.asdict(self)
 
 
+def differing(config: Any, other: Any) -> list[str]:
+    """The names of the fields in which two instances of one config dataclass differ, in the
+    class's order."""
+    return [f.name for f in dataclasses.fields(config)
+            if getattr(config, f.name) != getattr(other, f.name)]
+
+
 def from_dict(cls: type[T], values: dict[str, Any]) -> T:
     """Build a config dataclass from a dict, refusing unknown keys (ValueError)."""
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]

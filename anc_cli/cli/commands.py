@@ -34,7 +34,7 @@ from anc_cli.cli.render import (
     stage_progress,
 )
 from anc_cli.cli.screen import play_trajectory, record_live
-from anc_cli.config import WorldConfig, from_dict
+from anc_cli.config import WorldConfig, differing, from_dict
 from anc_cli.sim.baselines import BASELINES
 from anc_cli.sim.bots import BOTS, SPREADS, record_bot
 from anc_cli.stages.partners import trace_set
@@ -45,7 +45,7 @@ from anc_cli.store.evolution import read_evolution
 from anc_cli.store.format import check_inputs, describe, read_artefact, read_header
 from anc_cli.store.trace import read_trace, write_trace
 from anc_cli.store.weights import summary_of, write_weights
-from anc_cli.store.world import differences, differences_between
+from anc_cli.store.world import differences
 from anc_cli.view.gif import write_gif
 from anc_cli.view.keys import HeldKeys
 from anc_cli.view.scene import trajectory_scenes, view_box
@@ -274,7 +274,7 @@ def _insist_on_world(expected: WorldConfig, trace_path: Path | None,
     recorded = (read_trace(trace_path) if trace_path is not None
                 else read_evolution(artefact)).world
     if recorded != expected:
-        differ = differences_between(recorded, expected)
+        differ = differing(recorded, expected)
         raise CliError(f"the trace was recorded in another world than --world/--set "
                        f"(it differs in {', '.join(differ)})")
 

@@ -21,7 +21,7 @@ import numpy as np
 from anc_cli.atomic import WriteError, one_writer
 from anc_cli.brain.genome import GeneLayout, initial_chromosome
 from anc_cli.builds import mismatches
-from anc_cli.config import ControllerConfig
+from anc_cli.config import ControllerConfig, differing
 from anc_cli.evolve.climber import ClimbState, HillClimber, Strategy
 from anc_cli.evolve.config import EvolveConfig
 from anc_cli.evolve.driver import NO_TLS, Evaluator, TlsFiles, run
@@ -293,9 +293,8 @@ def _differences(recorded: Any, asked: Any) -> str:
     def typed(value: Any) -> str:
         return ("on" if value else "off") if isinstance(value, bool) else str(value)
 
-    return "; ".join(f"{f.name} {typed(getattr(recorded, f.name))}, not "
-                     f"{typed(getattr(asked, f.name))}" for f in dataclasses.fields(recorded)
-                     if getattr(recorded, f.name) != getattr(asked, f.name))
+    return "; ".join(f"{name} {typed(getattr(recorded, name))}, not {typed(getattr(asked, name))}"
+                     for name in differing(recorded, asked))
 
 
 def _resumable(request: EvolveRequest, inputs: list[InputRef]) -> EvolutionRecord:

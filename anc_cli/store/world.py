@@ -77,12 +77,6 @@ def differences(world: WorldConfig) -> dict[str, Any]:
             if getattr(world, f.name) != getattr(default, f.name)}
 
 
-def differences_between(world: WorldConfig, other: WorldConfig) -> list[str]:
-    """The names of the fields in which two worlds differ."""
-    return [f.name for f in dataclasses.fields(WorldConfig)
-            if getattr(world, f.name) != getattr(other, f.name)]
-
-
 def _read(path: Path) -> dict[str, Any]:
     try:
         data = tomllib.loads(path.read_text())
