@@ -35,11 +35,12 @@
 
 from __future__ import annotations
 
+import argparse
 import copy
-import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -59,9 +60,23 @@ from anc_cli.sim.world import World
 from anc_cli.stages.evolve import initial_of, layout_of, load_problem
 
 ROOT = Path(__file__).parent.parent
-EVALUATIONS = 24
-REPEATS = 7  # timings are the best of this many (noise only ever adds time; 3 was not enough
-# on a shared machine: the ratio read 1.5 to 2.2 in one hour)
+
+
+@dataclass
+class Budget:
+    """How much each measure plays: the mutants of a run, the repeats of the bar's timings
+    (noise only ever adds time; 3 were not enough on a shared machine: the ratio read 1.5 to
+    2.2 in one hour), the repeats of the other lines, and the ceiling's games."""
+
+    evaluations: int = 24
+    repeats: int = 7
+    turns: int = 3
+    games: int = 12
+
+
+FULL = Budget()
+QUICK = Budget(evaluations=2, repeats=1, turns=1, games=1)  # --quick: every code path, once
+RUN = Budget()  # what this run plays (main sets it)
 
 
 def problem(*traces: str) -> Problem:
@@ -70,13 +85,13 @@ def problem(*traces: str) -> Problem:
     return load_problem(paths, ROOT / "tests" / "golden", ControllerConfig(), seed=0)[0]
 
 
-def best_of(measure: Callable[[], float], repeats: int = REPEATS) -> float:
-    return min(measure() for _ in range(repeats))
+def best_of(measure: Callable[[], float], repeats: int | None = None) -> float:
+    return min(measure() for _ in range(repeats or RUN.repeats))
 
 
-def workers_side_by_side(p: Problem, cfg: EvolveConfig, repeats: int = 3
+def workers_side_by_side(p: Problem, cfg: EvolveConfig, repeats: int | None = None
                          ) -> tuple[float, float]:
-    """Mutants per second of the first ``EVALUATIONS`` mutants of a run with 1 worker and
+    """Mutants per second of the first ``RUN.evaluations`` mutants of a run with 1 worker and
     with 2, the two runs taken in turn (best of ``repeats`` each, :func:`side_by_side`), so
     that the ratio of the two is measured side by side."""
     genes = initial_of(p)
@@ -88,11 +103,12 @@ def workers_side_by_side(p: Problem, cfg: EvolveConfig, repeats: int = 3
         def seconds(evaluator: Evaluator) -> float:
             start = time.perf_counter()
             climber = HillClimber(cfg, copy.deepcopy(state), 0, widths)
-            run(climber, evaluator, StopRule(evaluations=EVALUATIONS))
+            run(climber, evaluator, StopRule(evaluations=RUN.evaluations))
             return time.perf_counter() - start
 
-        best = side_by_side({"1": lambda: seconds(one), "2": lambda: seconds(two)}, repeats)
-    return EVALUATIONS / best["1"], EVALUATIONS / best["2"]
+        best = side_by_side({"1": lambda: seconds(one), "2": lambda: seconds(two)},
+                            repeats or RUN.turns)
+    return RUN.evaluations / best["1"], RUN.evaluations / best["2"]
 
 
 def _games_seconds(games: int) -> float:
@@ -106,11 +122,12 @@ def _games_seconds(games: int) -> float:
     return time.perf_counter() - start
 
 
-def ceiling_side_by_side(games: int = 12) -> float:
+def ceiling_side_by_side(games: int | None = None) -> float:
     """What two cores give over one for independent work with no run around it: ``games``
     evaluations in one worker process alone, and in each of two at once (in turn, best of 3
     each); the ratio 2 * alone / together. The workers 2/1 ratios cannot beat it: it is this
     machine's, not the code's (two busy cores of a virtual machine run slower than one)."""
+    games = games or RUN.games
     with ProcessPoolExecutor(2) as pool:
         list(pool.map(_games_seconds, [1, 1]))  # both workers started and warm
 
@@ -122,12 +139,12 @@ def ceiling_side_by_side(games: int = 12) -> float:
             list(pool.map(_games_seconds, [games, games]))
             return time.perf_counter() - start
 
-        best = side_by_side({"alone": alone, "together": together}, 3)
+        best = side_by_side({"alone": alone, "together": together}, RUN.turns)
     return 2.0 * best["alone"] / best["together"]
 
 
 def racing_side_by_side() -> tuple[float, float, int]:
-    """Mutants per second of ``EVALUATIONS`` mutants against four low training partners from
+    """Mutants per second of ``RUN.evaluations`` mutants against four low training partners from
     a winning parent, raced and not (in turn, best of 3 each, one worker), and the games the
     raced run skipped."""
     partners = tuple(f"traces/low/train/bot-10{k}.h5" for k in (1, 2, 3, 4))
@@ -153,7 +170,7 @@ def busy_experiment() -> tuple[EvolveConfig, Problem]:
 
 
 def racing_within_games_side_by_side() -> tuple[float, float, int]:
-    """Mutants per second of ``EVALUATIONS`` mutants of experiment 1's run (``--preset
+    """Mutants per second of ``RUN.evaluations`` mutants of experiment 1's run (``--preset
     high``, seed 0, its initial chromosome) on the busy trace alone, raced within their games
     and not (in turn, best of 3 each, one worker), and the games the raced run stopped."""
     cfg, p = busy_experiment()
@@ -161,7 +178,7 @@ def racing_within_games_side_by_side() -> tuple[float, float, int]:
 
 
 def following_side_by_side() -> tuple[float, float, int]:
-    """Mutants per second of ``EVALUATIONS`` mutants of experiment 1's run (``--preset
+    """Mutants per second of ``RUN.evaluations`` mutants of experiment 1's run (``--preset
     high``, seed 0) from a robot that stands still, each followed along its parent's replay
     and not (in turn, best of 3 each, one worker; the same run either way, checked), and the
     mutants followed."""
@@ -175,14 +192,14 @@ def following_side_by_side() -> tuple[float, float, int]:
 
 
 def raced_and_not(p: Problem, cfg: EvolveConfig, genes: np.ndarray) -> tuple[float, float, int]:
-    """Mutants per second of ``EVALUATIONS`` mutants of ``genes`` under ``cfg``, raced and
+    """Mutants per second of ``RUN.evaluations`` mutants of ``genes`` under ``cfg``, raced and
     not, and the games the raced run did not play to their end (:func:`with_and_without`)."""
     return with_and_without(p, cfg, genes, "race")
 
 
 def with_and_without(p: Problem, cfg: EvolveConfig, genes: np.ndarray, option: str
                      ) -> tuple[float, float, int]:
-    """Mutants per second of ``EVALUATIONS`` mutants of ``genes`` under ``cfg`` with
+    """Mutants per second of ``RUN.evaluations`` mutants of ``genes`` under ``cfg`` with
     ``option`` ("race": mutants raced; "follow": followed along the parent's replay) and
     without (in turn, best of 3 each, one worker; the same run either way, checked), and
     what the run with it counted: the games not played to their end, or the mutants
@@ -195,32 +212,34 @@ def with_and_without(p: Problem, cfg: EvolveConfig, genes: np.ndarray, option: s
         start = time.perf_counter()
         climber = HillClimber(cfg, copy.deepcopy(state), 0, widths, grows)
         with Evaluator(p, 1, follow=on or option != "follow") as evaluator:
-            run(climber, evaluator, StopRule(evaluations=EVALUATIONS),
+            run(climber, evaluator, StopRule(evaluations=RUN.evaluations),
                 race=on or option != "race")
         ends[on] = climber.state.history_evaluation
         if on:
             counted.append(evaluator.skipped if option == "race" else evaluator.followed)
         return time.perf_counter() - start
 
-    best = side_by_side({"with": lambda: seconds(True), "without": lambda: seconds(False)}, 3)
-    assert ends[True] == ends[False], f"{option} changed the run"
-    return EVALUATIONS / best["with"], EVALUATIONS / best["without"], counted[0]
+    best = side_by_side({"with": lambda: seconds(True), "without": lambda: seconds(False)},
+                        RUN.turns)
+    if ends[True] != ends[False]:  # (not an assert: python -O must not skip the check)
+        raise RuntimeError(f"{option} changed the run")
+    return RUN.evaluations / best["with"], RUN.evaluations / best["without"], counted[0]
 
 
 def side_by_side(measures: dict[str, Callable[[], float]],
-                 repeats: int = REPEATS) -> dict[str, float]:
+                 repeats: int | None = None) -> dict[str, float]:
     """The best of ``repeats`` runs of each measure, the measures taken in turn (one of each,
     then again), so that a slow spell of this shared machine hits all of them alike rather
     than the whole of one: a ratio of two of them is then measured side by side."""
     best = dict.fromkeys(measures, float("inf"))
-    for _ in range(repeats):
+    for _ in range(repeats or RUN.repeats):
         for name, measure in measures.items():
             best[name] = min(best[name], measure())
     return best
 
 
 def evaluation_against_physics(p: Problem) -> tuple[dict[str, float], int]:
-    """Seconds of one evaluation (``full``), of the ``space.step`` calls inside it
+    """Seconds of one evaluation (``full``), of the chipmunk steps inside it
     (``inside``, :func:`physics_inside_once`) and of as many steps of a world at rest
     (``bare``), taken side by side; and the evaluation's ticks."""
     genes = initial_of(p)
@@ -233,22 +252,24 @@ def evaluation_against_physics(p: Problem) -> tuple[dict[str, float], int]:
 
     def bare() -> float:
         world = World(p.trace.world, p.trace.ball_start)
-        dt = p.trace.world.control_dt / p.trace.world.substeps
+        dt, step = p.trace.world.control_dt / p.trace.world.substeps, world._step
         start = time.perf_counter()
         for _ in range(ticks * p.trace.world.substeps):
-            world.space.step(dt)
+            step(dt)
         return time.perf_counter() - start
 
     measures = {"full": full, "inside": lambda: physics_inside_once(p, genes), "bare": bare}
-    return side_by_side(measures, 2 * REPEATS), ticks
+    return side_by_side(measures, 2 * RUN.repeats), ticks
 
 
 def physics_inside_once(p: Problem, genes: np.ndarray) -> float:
-    """Seconds spent in ``space.step`` during one evaluation (the game ``evaluate`` plays, with
-    each step timed; the timer's own cost, measured on an empty call, taken off)."""
+    """Seconds spent in chipmunk's steps during one evaluation (the game ``evaluate`` plays,
+    each of the world's raw steps timed, ``World._step``: chipmunk's own call, pymunk's
+    wrapper not counted as physics; the timer's own cost, measured on an empty call, taken
+    off)."""
     world = World(p.trace.world, p.trace.ball_start)
     watch = Stopwatch()
-    world.space.step = watch.wrap("steps", world.space.step)
+    world._step = watch.wrap("steps", world._step)
     result = run_episode(world, TracePlayer(p.trace), make_controller(p, genes, 0),
                          p.trace.ticks)
     empty = watch.wrap("empty", lambda dt: None)
@@ -258,7 +279,7 @@ def physics_inside_once(p: Problem, genes: np.ndarray) -> float:
 
 
 def physics_inside(p: Problem) -> float:
-    """:func:`physics_inside_once`, best of ``REPEATS``."""
+    """:func:`physics_inside_once`, best of the run's repeats."""
     genes = initial_of(p)
     return best_of(lambda: physics_inside_once(p, genes))
 
@@ -345,19 +366,27 @@ def tick_cost(n_joints: int) -> float:
 def print_racing() -> None:
     raced, every, skipped = racing_side_by_side()
     print(f"racing against 4 partners: {raced:.2f} mutants/s raced, {every:.2f} not "
-          f"(ratio {raced / every:.2f}; {skipped} of {4 * EVALUATIONS} games not played)")
+          f"(ratio {raced / every:.2f}; {skipped} of {4 * RUN.evaluations} games not played)")
     raced, every, skipped = racing_within_games_side_by_side()
     print(f"racing within games (one trace, --preset high): {raced:.2f} mutants/s raced, "
-          f"{every:.2f} not (ratio {raced / every:.2f}; {skipped} of {EVALUATIONS} mutants' "
+          f"{every:.2f} not (ratio {raced / every:.2f}; {skipped} of {RUN.evaluations} mutants' "
           f"games stopped)")
     followed, played, count = following_side_by_side()
     print(f"following (one trace, --preset high, a still parent): {followed:.2f} mutants/s "
           f"followed, {played:.2f} played (ratio {followed / played:.2f}; {count} of "
-          f"{EVALUATIONS} mutants followed)")
+          f"{RUN.evaluations} mutants followed)")
 
 
-def main() -> None:
-    if "racing" in sys.argv[1:]:
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Evolution speed, side by side in one run.")
+    parser.add_argument("only", nargs="?", choices=["racing"],
+                        help="measure only the racing and following lines")
+    parser.add_argument("--quick", action="store_true",
+                        help="every measure on the same code path, played once (the tests)")
+    args = parser.parse_args(argv)
+    global RUN
+    RUN = QUICK if args.quick else FULL
+    if args.only == "racing":
         print_racing()
         return
     p = problem()
@@ -368,7 +397,7 @@ def main() -> None:
     print(f"evaluation/physics ratio: {full / inside:.2f}")
     print(f"evaluation/physics ratio against a world at rest: {full / bare:.2f}")
     # the bar's line, best of 7 (of 3, it read 1.73 to 2.06 within an hour on this machine)
-    one, two = workers_side_by_side(p, EvolveConfig(children=2), REPEATS)
+    one, two = workers_side_by_side(p, EvolveConfig(children=2), RUN.repeats)
     print(f"mutants/s with --children 2, 1 worker: {one:.2f}, 2 workers: {two:.2f}")
     print(f"workers 2/1 ratio (children 2): {two / one:.2f}")
     for compare in ("stored", "mean"):

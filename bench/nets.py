@@ -7,6 +7,7 @@ single inputs, as the controller calls them, and printed with its ratio to one `
 
 from __future__ import annotations
 
+import argparse
 import time
 from collections.abc import Callable
 
@@ -31,24 +32,28 @@ def per_call(action: Callable[[], object], calls: int = CALLS) -> float:
     return best
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="The neural blocks' cost per control tick.")
+    parser.add_argument("--quick", action="store_true",
+                        help="the same calls, a few times each (the tests)")
+    calls = 10 if parser.parse_args(argv).quick else CALLS
     cfg = WorldConfig()
     rng = np.random.default_rng(0)
     world = World(cfg)
     straight = np.full(cfg.n_joints, 0.5)
-    tick = per_call(lambda: world.step(straight), 600)
+    tick = per_call(lambda: world.step(straight), max(calls // 5, 2))
     sensors = rng.uniform(size=48)
     one_hot = np.eye(16)[3]
     five, three = NFlop(NFlopConfig(n=5)), NFlop(NFlopConfig(n=3))
     blocks = {
         "world tick (12 physics substeps)": tick,
-        "world.sensors()": per_call(world.sensors),
-        "presence net 48-8-1": per_call(lambda: forward(init_presence, sensors)),
-        "position net 48-24-16": per_call(lambda: forward(init_position, sensors)),
-        "timing net 19-24-16": per_call(lambda: forward(init_timing, np.zeros(19))),
-        "wave net 16-9-16": per_call(lambda: forward(init_wave, one_hot)),
-        "5-flop tick (10 substeps)": per_call(lambda: five.step(0.0, rng)),
-        "3-flop tick (10 substeps)": per_call(lambda: three.step(0.0, rng)),
+        "world.sensors()": per_call(world.sensors, calls),
+        "presence net 48-8-1": per_call(lambda: forward(init_presence, sensors), calls),
+        "position net 48-24-16": per_call(lambda: forward(init_position, sensors), calls),
+        "timing net 19-24-16": per_call(lambda: forward(init_timing, np.zeros(19)), calls),
+        "wave net 16-9-16": per_call(lambda: forward(init_wave, one_hot), calls),
+        "5-flop tick (10 substeps)": per_call(lambda: five.step(0.0, rng), calls),
+        "3-flop tick (10 substeps)": per_call(lambda: three.step(0.0, rng), calls),
     }
     for name, seconds in blocks.items():
         print(f"{name:36s} {seconds * 1e6:9.1f} us   ratio to a world tick {seconds / tick:6.3f}")
