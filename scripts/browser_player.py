@@ -66,6 +66,21 @@ class Page:
         driver.get(url)
         self.status = driver.find_element(By.ID, "status")
 
+    def participant(self) -> str:
+        """The participant id the page shows (the server's)."""
+        deadline = time.monotonic() + 15.0
+        while not (shown := self.driver.find_element(self.by.ID, "player").text):
+            if time.monotonic() > deadline:
+                raise TimeoutError("the page shows no participant id")
+            time.sleep(0.02)
+        return shown
+
+    def reload(self) -> None:
+        """Reload the page, as a person pressing F5 would, and wait for it to be ready."""
+        self.driver.refresh()
+        self.status = self.driver.find_element(self.by.ID, "status")
+        self.wait_for("idle", "done", timeout_s=15.0)
+
     def state(self) -> str:
         return self.status.get_attribute("data-state") or ""
 
@@ -149,16 +164,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--partner", default=None, help="a partner's id on the page "
                         "(baseline:straight, robot:NAME); default: the page's first")
+    parser.add_argument("--reload-every", type=int, default=0,
+                        help="reload the page after every K games (0: never)")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     with browser() as driver:
         page = Page(driver, args.url)
-        for _ in range(args.games):
+        for k in range(args.games):
+            if k and args.reload_every and k % args.reload_every == 0:
+                page.reload()
             try:
                 game = play(page, args.habits, rng, args.partner)
             except StopIteration:  # (a study's participant has played every game)
                 break
-            print(json.dumps(game), flush=True)
+            print(json.dumps({**game, "participant": page.participant()}), flush=True)
 
 
 if __name__ == "__main__":

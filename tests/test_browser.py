@@ -72,3 +72,51 @@ def test_a_scripted_player_wins_and_loses_in_the_browser_and_its_games_replay(ru
         assert recorded == game["outcome"]  # what the page showed is what was saved
         assert (replayed_outcome(runner, saved, played["partner"]) or "undecided") == recorded
         assert played["round_trip_ms"]["count"] >= 5 and played["late_ticks"] is not None
+
+
+STUDY = """
+[study]
+name = "reloads"
+games_per_condition = 1
+seconds = 4
+
+[[conditions]]
+name = "passive"
+instruction = "Stay mostly passive: let the robot do the work."
+partner = "baseline:wave"
+
+[[conditions]]
+name = "busy"
+instruction = "Do most of the work: lift the ball out yourself."
+"""
+
+
+def test_a_reload_resumes_the_study_participant_at_their_next_game(tmp_path):
+    """A participant who reloads the page in the middle of a study is the same participant
+    (the signed cookie), resumed at their next game: each condition once, in their order.
+    Once their study is complete, the next visit is a new participant (a lab's next
+    person at the same browser)."""
+    from anc_cli.store.study import status
+
+    study = tmp_path / "study.toml"
+    study.write_text(STUDY)
+    games = tmp_path / "games"
+    process = subprocess.Popen([sys.executable, "-m", "anc_cli", "serve", "--port", "0",
+                                "--study", str(study), "--out-dir", str(games)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = process.stdout.readline()
+        assert line.startswith("anc serve: playing at "), process.stderr.read()
+        played = browser_games(line.split()[4], "--games", "3", "--habits", "instructed",
+                               "--reload-every", "1", "--seed", "5")
+    finally:
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=30)
+    assert len(played) == 3
+    assert played[0]["participant"] == played[1]["participant"] != played[2]["participant"]
+    record = status(games)
+    assert record["participants"] == 2 and record["sessions"] == 3
+    participant = record["by_participant"][0]
+    assert participant["id"] == played[0]["participant"]
+    assert [g["condition"] for g in participant["games"]] == participant["order"]
+    assert all(g["finished"] for g in participant["games"])

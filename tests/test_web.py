@@ -21,15 +21,18 @@ from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from anc_cli.cli import app
+from anc_cli.stages.record import Ticker
 from anc_cli.store.format import read_artefact
 from anc_cli.store.trace import read_trace
-from anc_cli.web.app import ServeSettings, make_app
+from anc_cli.web.app import make_app
+from anc_cli.web.partners import baseline_partner, partners_in
 from anc_cli.web.protocol import MAX_BYTES, BadMessage, RateLimit, parse
 from anc_cli.web.server import prepare
-from anc_cli.web.session import Partner, PlaySession, Ticker, partners_in
+from anc_cli.web.session import PlaySession
+from anc_cli.web.settings import ServeSettings
 from tests.test_evolve import ROOT, one_error_line
 
-STRAIGHT = Partner("baseline:straight", "straight (baseline)")
+STRAIGHT = baseline_partner("straight")
 BUSY = ROOT / "traces" / "high" / "train" / "bot-201.h5"  # a busy bot: it wins beside straight
 
 

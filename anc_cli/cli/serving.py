@@ -47,6 +47,10 @@ def serve(
         "--workers", min=1, max=64, help="Processes that play the games (each game in its "
         "connection's; one holds about 15 players at 60 ticks a second on a 2-core machine). "
         "Default: the cores.")] = min(8, os.cpu_count() or 1),
+    max_games: Annotated[int | None, typer.Option(
+        "--max-games", min=1, max=10000, help="Pages playing at once; one beyond is told "
+        "the server is full, so the games under way keep 60 ticks a second. Default: 10 a "
+        "core.")] = None,
 ) -> None:
     """Play the coconut dance in a web browser beside a robot; each game is saved as a trace
     (producer human) that anc evolve and anc replay read.
@@ -66,7 +70,8 @@ def serve(
         if study is not None and (fixed is not None or robots is not None or instruction):
             raise ServeError("--study sets the partners and instructions: drop --controller, "
                              "--baseline, --robots and --instruction")
-        settings = prepare(out_dir, robots, fixed, token, host, seconds, instruction, study)
+        settings = prepare(out_dir, robots, fixed, token, host, seconds, instruction, study,
+                           max_games)
         sock = bound(host, port)
     except ServeError as err:
         raise CliError(str(err)) from None

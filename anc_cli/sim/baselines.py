@@ -59,3 +59,25 @@ def make_baseline(name: str, cfg: WorldConfig,
                   controller_cfg: ControllerConfig | None = None) -> Controller:
     """A baseline controller by name (KeyError for an unknown one)."""
     return BASELINES[name](cfg, controller_cfg)
+
+
+# ------------------------------------------------------------------ partner ids
+# What a game's partner is called wherever a game is set up, recorded or read back (the page,
+# a study file, a saved game): ``baseline:NAME`` for a reference robot, ``robot:STEM`` for an
+# evolved run's file (never a path: the page names nothing on the server's disk).
+BASELINE_PREFIX, ROBOT_PREFIX = "baseline:", "robot:"
+BASELINE_IDS = tuple(f"{BASELINE_PREFIX}{name}" for name in BASELINES)
+
+
+def baseline_id(name: str) -> str:
+    return f"{BASELINE_PREFIX}{name}"
+
+
+def robot_id(stem: str) -> str:
+    return f"{ROBOT_PREFIX}{stem}"
+
+
+def baseline_of(partner_id: str) -> str | None:
+    """The baseline a partner id names (None: not a known baseline's id)."""
+    name = partner_id.removeprefix(BASELINE_PREFIX)
+    return name if partner_id.startswith(BASELINE_PREFIX) and name in BASELINES else None

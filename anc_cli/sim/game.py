@@ -16,6 +16,7 @@ import numpy as np
 from anc_cli.config import WorldConfig
 
 WON, LOST = "won", "lost"
+FLOOR_Y = 0.0  # m: the floor's top (the arena's floor segment, sim.bodies.add_arena)
 FLOOR_CONTACT = 0.002  # m: a ball whose lowest point is this close to the floor touches it
 
 
@@ -36,7 +37,7 @@ def outcome(ball_y: float, robot_top: float, cfg: WorldConfig) -> str | None:
     lowest = ball_y - cfg.ball_radius
     if lowest > robot_top:
         return WON
-    if lowest < FLOOR_CONTACT:
+    if lowest < FLOOR_Y + FLOOR_CONTACT:
         return LOST
     return None
 

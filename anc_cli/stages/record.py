@@ -54,6 +54,54 @@ class WallClock:
         time.sleep(seconds)
 
 
+class Ticker:
+    """The pacing of every live game (the terminal's and the browser's): deadlines ``start +
+    k * dt`` (s, on the caller's clock). :meth:`wait` says how long until tick k's,
+    :meth:`tick` counts tick k played: late when over ``dt`` past its deadline. A late tick
+    is played at once, so a short stall is caught up and the game's clock keeps to the
+    wall's; one over ``max_behind`` s behind (the machine stalled) moves the deadlines on
+    instead of racing through a burst of ticks. :meth:`rebase` starts the deadlines again
+    from now (after a pause)."""
+
+    def __init__(self, start: float, dt: float, max_behind: float = 0.25) -> None:
+        self.start, self.dt, self.max_behind = start, dt, max_behind
+        self.ticks, self.late, self.stalls = 0, 0, 0
+        self.intervals: list[float] = []  # s between the ticks as played
+        self._last: float | None = None
+
+    def due(self) -> float:
+        """The deadline of the next tick (s)."""
+        return self.start + self.ticks * self.dt
+
+    def wait(self, now: float) -> float:
+        return max(0.0, self.due() - now)
+
+    def tick(self, now: float) -> None:
+        behind = now - self.due()
+        if behind > self.dt:
+            self.late += 1
+        if behind > self.max_behind:
+            self.stalls += 1
+            self.start += behind  # this tick's deadline is now: no burst to catch up
+        if self._last is not None:
+            self.intervals.append(now - self._last)
+        self._last = now
+        self.ticks += 1
+
+    def rebase(self, now: float) -> None:
+        """The next tick is due at ``now`` (the time paused is not caught up)."""
+        self.start = now - self.ticks * self.dt
+        self._last = None
+
+    def interval_ms(self) -> dict[str, float | None]:
+        """The intervals between ticks: median, 99th percentile and largest, ms."""
+        if not self.intervals:
+            return {"median": None, "p99": None, "max": None}
+        ms = 1000.0 * np.array(self.intervals)
+        return {"median": round(float(np.median(ms)), 2),
+                "p99": round(float(np.percentile(ms, 99)), 2), "max": round(float(ms.max()), 2)}
+
+
 @dataclass
 class GameEnd:
     """Where the game stood when it was decided (or at the last tick)."""
@@ -135,13 +183,13 @@ def play_live(game: LiveGame, keyboard: Keyboard, show: Show, clock: Clock | Non
     Each control tick: poll the keys (``release`` lets the ball go, ``pause`` toggles the
     pause, ``quit`` ends), then step the world with the held keys' action. Every
     ``frame_every`` ticks (and while paused) ``show`` draws. A slow frame makes the next ticks
-    catch up, so game time keeps to the clock. Returns why it ended: ``time`` or ``quit``.
+    catch up, so game time keeps to the clock (:class:`Ticker`, the browser's pacing too).
+    Returns why it ended: ``time`` or ``quit``.
     """
     clock = clock or WallClock()
     held = held or HeldKeys()
-    dt = game.world.cfg.control_dt
     paused = False
-    next_tick = clock.now()
+    ticker = Ticker(clock.now(), game.world.cfg.control_dt)
     while not game.over:
         now = clock.now()
         release = False
@@ -158,16 +206,14 @@ def play_live(game: LiveGame, keyboard: Keyboard, show: Show, clock: Clock | Non
         if paused:
             show(game, set(), paused)
             clock.sleep(0.05)
-            next_tick = clock.now()
+            ticker.rebase(clock.now())
             continue
+        ticker.tick(now)
         game.step(held.action(now), release)
         if game.world.tick % frame_every == 0:
             show(game, held.held(now), paused)
-        next_tick += dt
-        wait = next_tick - clock.now()
+        wait = ticker.wait(clock.now())
         if wait > 0:
             clock.sleep(wait)
-        elif wait < -0.25:  # far behind (the machine stalled): do not race to catch up
-            next_tick = clock.now()
     show(game, set(), False)
     return "time"

@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from anc_cli.brain.controller import Brain, NeuralController
+from anc_cli.brain.controller import NETS, Brain, NeuralController
+from anc_cli.config import ControllerConfig, WorldConfig
 from anc_cli.evolve.climber import chromosome_at, noise_index, starts_climb
 from anc_cli.evolve.fitness import (
     Evaluation,
@@ -25,6 +26,7 @@ from anc_cli.evolve.fitness import (
     make_controller,
     play_scored,
 )
+from anc_cli.seeding import run_stream
 from anc_cli.sim.baselines import make_baseline
 from anc_cli.sim.episode import play_trace
 from anc_cli.sim.game import WON, EpisodeResult
@@ -33,10 +35,11 @@ from anc_cli.sim.wall import HumanAction
 from anc_cli.sim.world import World
 from anc_cli.stages.analysis import behaviour_figures
 from anc_cli.store.evolution import EvolutionRecord, read_evolution
-from anc_cli.store.format import ArtefactError, InputRef, input_ref
+from anc_cli.store.format import ArtefactError, InputRef, input_ref, sha256_file
+from anc_cli.store.inputs import locate
 from anc_cli.store.trace import read_trace
 from anc_cli.store.trajectory import write_trajectory
-from anc_cli.store.weights import load_brain
+from anc_cli.store.weights import load_brain, load_brain_files
 
 
 class TrajectoryRecorder:
@@ -187,14 +190,15 @@ class EvolvedRobot:
 def evolved_robot(artefact: Path, trace_path: Path | None = None,
                   weights_dir: Path | None = None, accepted: int | None = None) -> EvolvedRobot:
     """The best chromosome of a run (or its ``accepted``-th accepted one; 0 is the initial),
-    with the trace (default: the run's own) and the weights it was evolved with."""
+    with the trace (default: the run's own, found by its hash: :func:`locate`) and the
+    weights it was evolved with."""
     record = read_evolution(artefact)
     own_traces = [ref.sha256 for ref in record.inputs if ref.kind == "trace"]
-    trace_path = trace_path or Path(record.input_of("trace").path)
+    trace_path = trace_path or locate(record.input_of("trace"), Path(artefact))
     trace = read_trace(trace_path)
     if trace.world != record.world:
         raise ArtefactError(trace_path, f"was recorded in another world config than {artefact}")
-    brain, weight_refs = _recorded_brain(record, weights_dir, trace)
+    brain, weight_refs = _recorded_brain(record, weights_dir, trace.world)
     genes, index, fitness = _chosen(record, accepted)
     sha = input_ref(trace_path).sha256
     partner = own_traces.index(sha) if sha in own_traces else None
@@ -210,15 +214,57 @@ def evolved_robot(artefact: Path, trace_path: Path | None = None,
 
 
 def _recorded_brain(record: EvolutionRecord, weights_dir: Path | None,
-                    trace: Trace) -> tuple[Brain, list[InputRef]]:
-    folder = weights_dir or Path(record.input_of("weights", "timing").path).parent
-    brain, refs = load_brain(folder, trace.world)
+                    world: WorldConfig) -> tuple[Brain, list[InputRef]]:
+    """The nets ``record`` was evolved with: those in ``weights_dir`` (refused unless they
+    are the recorded ones), else each found by its hash (:func:`locate`)."""
+    if weights_dir is None:
+        return load_brain_files({name: locate(record.input_of("weights", name), record.path)
+                                 for name in NETS}, world)
+    brain, refs = load_brain(weights_dir, world)
     recorded = {Path(ref.path).name: ref.sha256 for ref in record.inputs if ref.kind == "weights"}
     for ref in refs:
         if recorded.get(Path(ref.path).name) != ref.sha256:
             raise ArtefactError(ref.path, f"differs from the weights {record.path} was evolved "
                                           "with (sha256); pass --weights-dir with those")
     return brain, refs
+
+
+@dataclass(frozen=True)
+class LiveRobot:
+    """An evolved robot to play beside live: the best chromosome of a run with the noise of
+    the evaluation that measured it, its nets and its world (no training trace is read: a
+    live game has its own partner), and the run's file with its sha256 at loading."""
+
+    path: Path
+    sha256: str
+    brain: Brain
+    genes: np.ndarray
+    world: WorldConfig
+    wiring: ControllerConfig
+    seed: int
+    noise: int
+
+    def controller(self) -> NeuralController:
+        """Its controller for one game: as :meth:`EvolvedRobot.controller` makes it on the
+        run's first partner (``anc replay RUN``'s), to the bit."""
+        return NeuralController(self.brain, self.genes, self.world, self.wiring,
+                                run_stream(self.seed, "noise", self.noise, 0))
+
+    def ref(self) -> InputRef:
+        """It as an input of what is made beside it (a game)."""
+        return InputRef(kind="evolution", path=str(self.path), sha256=self.sha256)
+
+
+def live_robot(artefact: Path, weights_dir: Path | None = None) -> LiveRobot:
+    """The best robot of the run ``artefact``, its nets found by their hash (ArtefactError,
+    one line, for a file that is no finished run's or an input not found)."""
+    sha = sha256_file(artefact)
+    record = read_evolution(artefact)
+    brain, _ = _recorded_brain(record, weights_dir, record.world)
+    genes, index, _ = _chosen(record, None)
+    return LiveRobot(path=Path(artefact), sha256=sha, brain=brain, genes=genes,
+                     world=record.world, wiring=record.controller, seed=record.seed,
+                     noise=noise_index(index, record.evolve))
 
 
 def _chosen(record: EvolutionRecord, accepted: int | None) -> tuple[np.ndarray, int, float]:

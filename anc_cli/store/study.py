@@ -42,12 +42,12 @@ from pathlib import Path
 from typing import Any
 
 from anc_cli.atomic import write_bytes
+from anc_cli.sim.baselines import BASELINE_IDS, baseline_id, robot_id
 from anc_cli.store.format import ArtefactError, read_header
 
 DATABASE = "study.sqlite"
 STUDY_KEYS = {"name", "intro", "games_per_condition", "seconds", "held_out_every"}
 CONDITION_KEYS = {"name", "instruction", "partner", "robot"}
-BASELINE_IDS = ("baseline:straight", "baseline:wave")
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ class Condition:
 
     name: str
     instruction: str
-    partner: str = "baseline:straight"
+    partner: str = baseline_id("straight")
     robot: Path | None = None
 
 
@@ -138,8 +138,8 @@ def _condition(path: Path, k: int, entry: Any) -> Condition:
         if read_header(robot)["anc_kind"] != "evolution":
             raise ArtefactError(path, f"condition '{name}': robot {entry['robot']} is not an "
                                       f"evolution artefact")
-        return Condition(name, str(entry.get("instruction", "")), f"robot:{robot.stem}", robot)
-    partner = str(entry.get("partner", "baseline:straight"))
+        return Condition(name, str(entry.get("instruction", "")), robot_id(robot.stem), robot)
+    partner = str(entry.get("partner", baseline_id("straight")))
     if partner not in BASELINE_IDS:
         raise ArtefactError(path, f"condition '{name}': partner must be one of "
                                   f"{', '.join(BASELINE_IDS)} (or give a robot)")
@@ -147,6 +147,8 @@ def _condition(path: Path, k: int, entry: Any) -> Condition:
 
 
 # ------------------------------------------------------------------ the record
+VERSION = 1  # the record's schema (``pragma user_version``; a record made before it: 0,
+# read as 1, whose tables it has)
 SCHEMA = """
 create table if not exists meta (key text primary key, value text not null);
 create table if not exists participants (
@@ -169,8 +171,13 @@ def _now() -> str:
 
 @contextmanager
 def record(folder: Path) -> Iterator[sqlite3.Connection]:
-    """The study's record in ``folder`` (made if new), one transaction."""
+    """The study's record in ``folder`` (made if new), one transaction. ArtefactError for a
+    record of a newer schema than :data:`VERSION` (made by a newer anc)."""
     with closing(sqlite3.connect(folder / DATABASE, timeout=30.0)) as db:
+        version = db.execute("pragma user_version").fetchone()[0]
+        if version > VERSION:
+            raise ArtefactError(folder / DATABASE, f"is a study record of schema {version}, "
+                                f"newer than this anc reads ({VERSION}): upgrade anc")
         db.execute("pragma journal_mode=wal")
         with db:
             yield db
@@ -182,6 +189,7 @@ def open_record(folder: Path, study: Study) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     with record(folder) as db:
         db.executescript(SCHEMA)
+        db.execute(f"pragma user_version = {VERSION}")
         found = db.execute("select value from meta where key = 'study'").fetchone()
         if found is None:
             db.execute("insert into meta values ('study', ?)", (study.source,))
@@ -200,6 +208,19 @@ def new_participant(folder: Path, study: Study, participant: str) -> tuple[int, 
         db.execute("insert into participants values (?, ?, ?, ?)",
                    (participant, number, json.dumps(order), _now()))
     return number, order
+
+
+def participant_record(folder: Path, participant: str) -> tuple[int, list[str], int] | None:
+    """A registered participant's number, condition order and finished games (None: not
+    registered): where a returning participant resumes."""
+    with record(folder) as db:
+        found = db.execute("select number, conditions from participants where id = ?",
+                           (participant,)).fetchone()
+        if found is None:
+            return None
+        finished = db.execute("select count(*) from games where participant = ? and "
+                              "finished = 1", (participant,)).fetchone()[0]
+    return found[0], json.loads(found[1]), finished
 
 
 def new_session(folder: Path, participant: str) -> int:

@@ -17,6 +17,7 @@ from anc_cli.config import WorldConfig, from_dict
 from anc_cli.sim.trace import Trace
 from anc_cli.store.format import (
     ArtefactError,
+    InputRef,
     KindSpec,
     read_artefact,
     register_kind,
@@ -32,10 +33,12 @@ TRACE = register_kind(
 
 
 def write_trace(path: os.PathLike | str, trace: Trace, seed: int,
-                played: Mapping[str, Any] | None = None) -> Path:
+                played: Mapping[str, Any] | None = None,
+                inputs: list[InputRef] | None = None) -> Path:
     """Write ``trace`` as a ``trace`` artefact. ``played``: how a game played live went (the
     partner, the outcome shown, who played, ...), kept in ``meta["played"]``, and its partner,
-    outcome and player in the summary (``anc info GAME.h5 --json``)."""
+    outcome and player in the summary (``anc info GAME.h5 --json``); ``inputs``: what it was
+    made beside (a game: its partner robot's run, by path and sha256)."""
     meta = {"release_tick": trace.release_tick, "ball_start": list(trace.ball_start),
             "producer": trace.producer}
     summary = {"producer": trace.producer, "seconds": round(trace.seconds, 3),
@@ -48,7 +51,7 @@ def write_trace(path: os.PathLike | str, trace: Trace, seed: int,
     datasets = {"actions/move": trace.move.astype(np.int8),
                 "actions/bend": trace.bend.astype(np.int8)}
     return write_artefact(path, TRACE.kind, datasets, config=trace.world.to_dict(), seed=seed,
-                          meta=meta, summary=summary)
+                          meta=meta, summary=summary, inputs=inputs or [])
 
 
 def read_trace(path: os.PathLike | str) -> Trace:

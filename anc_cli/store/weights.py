@@ -77,11 +77,16 @@ def load_brain(weights_dir: os.PathLike | str,
                cfg: WorldConfig) -> tuple[Brain, list[InputRef]]:
     """Read ``<net>.h5`` for the four nets (checked: right net, same world) and their refs."""
     folder = Path(weights_dir)
+    return load_brain_files({name: folder / f"{name}.h5" for name in NETS}, cfg)
+
+
+def load_brain_files(paths: dict[str, Path], cfg: WorldConfig) -> tuple[Brain, list[InputRef]]:
+    """The brain from one file per net (``paths``: net name -> file; checked as
+    :func:`load_brain` checks them), and the files' refs in the nets' order."""
     nets, refs = {}, []
     for name in NETS:
-        path = folder / f"{name}.h5"
-        nets[name], _ = read_weights(path, name, cfg)
-        refs.append(input_ref(path))
+        nets[name], _ = read_weights(paths[name], name, cfg)
+        refs.append(input_ref(paths[name]))
     return Brain(**nets), refs
 
 

@@ -62,8 +62,15 @@ class HeldKeys:
         return {key for key, deadline in self.deadlines.items() if deadline > now}
 
     def action(self, now: float) -> HumanAction:
-        """The human's action from the held keys: left moves the wall toward the robot."""
-        held = self.held(now)
-        move = -1 if "left" in held else (1 if "right" in held else 0)
-        bend = 1 if "up" in held else (-1 if "down" in held else 0)
-        return HumanAction(move, bend)
+        """The human's action from the held keys (:func:`action_of`)."""
+        return action_of(self.held(now))
+
+
+def action_of(held: set[str] | list[str]) -> HumanAction:
+    """The human's action from the keys held, the one rule of the terminal and the browser:
+    left moves the wall toward the robot, up rolls the bulge up; of two opposite keys held
+    at once, neither (the terminal's :class:`HeldKeys` never holds both: the later press
+    wins there)."""
+    move = ("right" in held) - ("left" in held)
+    bend = ("up" in held) - ("down" in held)
+    return HumanAction(int(move), int(bend))

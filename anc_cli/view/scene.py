@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from anc_cli.config import WorldConfig
+from anc_cli.sim.game import FLOOR_Y, exit_height
 
 if TYPE_CHECKING:  # a scene of a trajectory needs no physics
     from anc_cli.sim.world import World
@@ -52,6 +53,17 @@ def view_box(cfg: WorldConfig) -> Box:
     """A fixed frame around the robot, the wall's whole travel and the wall's top."""
     top = (cfg.wall_joints + 1) * cfg.segment_length
     return Box(-0.45, cfg.wall_max_x + 0.15, 0.0, top + 0.1)
+
+
+def frame_geometry(cfg: WorldConfig) -> dict[str, float | list[float]]:
+    """What every drawing of a game (the page, ``/replay``) takes from the simulator's own
+    definitions: the box shown, the floor's top and the gap's exit (m: a ball centred above
+    it is out, :func:`anc_cli.sim.game.exit_height`), the sizes and the control tick."""
+    box = view_box(cfg)
+    return {"box": [box.x0, box.x1, box.y0, box.y1], "floor": FLOOR_Y,
+            "exit_height": exit_height(cfg), "ball_radius": cfg.ball_radius,
+            "segment_width": cfg.segment_width, "segment_length": cfg.segment_length,
+            "dt": cfg.control_dt}
 
 
 def segment_ends(poses: np.ndarray, length: float) -> np.ndarray:

@@ -2,11 +2,15 @@
 and each game is saved as a ``trace`` artefact that evolution and replay read.
 
 The server plays the game, not the browser: one :class:`anc_cli.web.session.PlaySession` per
-connection steps a :class:`anc_cli.stages.record.LiveGame` at the control rate by a clock that
-does not drift, with the keys the page says are held; the page only draws the frames it is sent
-and sends keys. ``session`` and ``protocol`` hold that logic with no web library (tested without
-a server); ``app`` is the Starlette app (routes, the websocket, the token and Origin checks);
-``server`` starts uvicorn.
+game steps a :class:`anc_cli.stages.record.LiveGame` at the control rate by the one pacing of
+every live game (:class:`anc_cli.stages.record.Ticker`), with the keys the page says are held;
+the page only draws the frames it is sent and sends keys. ``partners`` loads the robots once,
+at start-up (found by their hash, wherever the server starts); ``session``, ``protocol``,
+``recordings``, ``studying`` and ``runtime`` (participants, their cookie, the cap on games at
+once) hold that logic with no web library (tested without a server); ``settings`` is what the
+server was asked and how its worker processes get it (a file only its user reads); ``app`` is
+the Starlette app (routes, the websocket, the token and Origin checks); ``server`` starts
+uvicorn and supervises its worker processes.
 
 May import: the leaves, :mod:`anc_cli.sim`, :mod:`anc_cli.brain`, :mod:`anc_cli.evolve`,
 :mod:`anc_cli.store`, :mod:`anc_cli.view` and :mod:`anc_cli.stages`. starlette and uvicorn are

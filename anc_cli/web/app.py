@@ -5,17 +5,23 @@ Routes: ``/`` (the game's page), ``/static/...`` (its script and style, shipped 
 Starlette's StaticFiles refuses any path that leaves its folder), ``/api/partners``, ``/ws`` (a
 game), and ``/replay`` with ``/api/recordings[/ID]`` (a trajectory or a game, played back).
 With a token every request and websocket must carry it (``?token=`` once, then the cookie the
-page is given); the websocket also checks that its Origin is this server.
+page is given); the websocket also checks that its Origin is this server. The page is given a
+signed participant cookie (:mod:`anc_cli.web.runtime`): a reload is the same participant.
+
+Nothing that writes a file runs on the event loop: a game is saved, and its study row written,
+in one thread call that a cancel (the page gone, the server stopping) waits for and never cuts
+(:func:`save_game`): every game is kept with its row, or neither is.
 """
 
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
-import os
+import logging
 import secrets
+import tempfile
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,85 +33,39 @@ from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from anc_cli.stages.record import Ticker
 from anc_cli.store.format import ArtefactError
-from anc_cli.store.study import Condition, Study, read_study
+from anc_cli.store.study import Condition
+from anc_cli.web import runtime
+from anc_cli.web.partners import Partner
 from anc_cli.web.protocol import BadMessage, RateLimit, parse
 from anc_cli.web.recordings import describe, listing, recording
-from anc_cli.web.session import COUNTDOWN_S, Partner, PlaySession, Ticker
-from anc_cli.web.studying import Progress, partner_of
+from anc_cli.web.session import GameLink, PlaySession, save_game
+from anc_cli.web.settings import ServeSettings
+from anc_cli.web.studying import Progress
 
 STATIC = Path(__file__).parent / "static"
 COOKIE = "anc_token"
+PARTICIPANT_COOKIE = "anc_participant"
 PING_EVERY_S = 1.0
-
-
-@dataclass
-class ServeSettings:
-    """What ``anc serve`` was asked: where games go, who the partners are, the game's length,
-    the instruction shown, and the token every request must carry (None: none needed)."""
-
-    out_dir: Path
-    partners: list[Partner]
-    fixed: Partner | None = None  # every game beside this partner (no choice on the page)
-    seconds: float = 20.0
-    instruction: str = ""
-    token: str | None = None
-    countdown_s: int = COUNTDOWN_S  # s of countdown before a game (the tests take 0)
-    robots: Path | None = None  # its trajectories are /replay's, beside the games
-    study_file: Path | None = None  # a study (anc_cli.store.study): its conditions fix the
-    study: Study | None = None  # partners and instructions, its record is in out_dir
-    games_saved: list[Path] = field(default_factory=list)  # (this process's, for the tests)
-
-
-SETTINGS_ENV = "ANC_SERVE_SETTINGS"  # how a server's worker processes are given its settings
-
-
-def settings_to_json(settings: ServeSettings) -> str:
-    """``settings`` for a worker process (:func:`app_from_environment`)."""
-    def partner(p: Partner | None):
-        return None if p is None else [p.id, p.name, None if p.artefact is None
-                                       else str(p.artefact), p.baseline]
-
-    return json.dumps({"out_dir": str(settings.out_dir),
-                       "partners": [partner(p) for p in settings.partners],
-                       "fixed": partner(settings.fixed), "seconds": settings.seconds,
-                       "instruction": settings.instruction, "token": settings.token,
-                       "countdown_s": settings.countdown_s,
-                       "robots": None if settings.robots is None else str(settings.robots),
-                       "study_file": None if settings.study_file is None
-                       else str(settings.study_file)})
-
-
-def app_from_environment() -> Starlette:
-    """The app of a worker process of ``anc serve --workers N`` (uvicorn's factory), from the
-    settings its server put in :data:`SETTINGS_ENV`. The worker dies with the server, however
-    the server dies (a game it finished is already saved)."""
-    from anc_cli.evolve.worker import die_with
-
-    given = json.loads(os.environ[SETTINGS_ENV])
-
-    def partner(fields):
-        return None if fields is None else Partner(fields[0], fields[1], None if fields[2]
-                                                   is None else Path(fields[2]), fields[3])
-
-    die_with(os.getppid(), default_sigterm=False)  # (SIGTERM: uvicorn's graceful stop)
-    study_file = None if given["study_file"] is None else Path(given["study_file"])
-    return make_app(ServeSettings(
-        out_dir=Path(given["out_dir"]), partners=[partner(p) for p in given["partners"]],
-        fixed=partner(given["fixed"]), seconds=given["seconds"],
-        instruction=given["instruction"], token=given["token"],
-        countdown_s=given["countdown_s"], study_file=study_file,
-        robots=None if given["robots"] is None else Path(given["robots"]),
-        study=None if study_file is None else read_study(study_file)))
+LOG = logging.getLogger("anc.serve")
 
 
 def make_app(settings: ServeSettings) -> Starlette:
     """The app serving ``settings``' games."""
+    if settings.runtime_dir is None:
+        settings.runtime_dir = Path(tempfile.mkdtemp(prefix="anc-serve-"))
 
     async def index(request: Request) -> Response:
         response = FileResponse(STATIC / "index.html")
         if settings.token is not None:  # the page's later requests carry it as a cookie
             response.set_cookie(COOKIE, settings.token, httponly=True, samesite="strict")
+        known = runtime.participant_of(request.cookies.get(PARTICIPANT_COOKIE), settings.secret)
+        if known is None or await asyncio.to_thread(_study_done, settings, known):
+            # a new participant (a browser session's cookie: it goes when the browser closes)
+            response.set_cookie(PARTICIPANT_COOKIE,
+                                runtime.signed(runtime.new_participant(), settings.secret),
+                                httponly=True, samesite="strict")
         return response
 
     async def partners(request: Request) -> Response:
@@ -133,7 +93,24 @@ def make_app(settings: ServeSettings) -> Starlette:
             await websocket.close(code=1008)  # before accept: the handshake gets 403
             return
         await websocket.accept()
-        await Connection(websocket, settings).run()
+        slot = runtime.take_slot(settings.runtime_dir, settings.max_games)
+        if slot is None:  # the games under way keep their rate
+            await _refuse(websocket, "full", "The server is full: try again in a minute.")
+            return
+        try:
+            participant = runtime.participant_of(websocket.cookies.get(PARTICIPANT_COOKIE),
+                                                 settings.secret) or runtime.new_participant()
+            held = runtime.take_participant(settings.runtime_dir, participant)
+            if held is None:
+                await _refuse(websocket, "refused", "This participant is playing in another "
+                              "tab or window: play on there, or close it and reload here.")
+                return
+            try:
+                await Connection(websocket, settings, participant).run()
+            finally:
+                held.release()
+        finally:
+            slot.release()
 
     routes = [Route("/", index), Route("/api/partners", partners),
               Route("/replay", replay_page), Route("/api/recordings", recordings_list),
@@ -141,6 +118,23 @@ def make_app(settings: ServeSettings) -> Starlette:
               WebSocketRoute("/ws", play), Mount("/static", StaticFiles(directory=STATIC))]
     gate = [Middleware(TokenGate, token=settings.token)] if settings.token else []
     return Starlette(routes=routes, middleware=gate)
+
+
+async def _refuse(websocket: WebSocket, kind: str, message: str) -> None:
+    """Say why this page cannot play (its first message), then close."""
+    try:
+        await websocket.send_text(json.dumps({"type": kind, "message": message}))
+        await websocket.close(code=1013 if kind == "full" else 1008)
+    except (WebSocketDisconnect, RuntimeError):
+        pass  # (it went first)
+
+
+def _study_done(settings: ServeSettings, participant: str) -> bool:
+    """A study's participant who has played every game (their next visit is someone new)."""
+    if settings.study is None:
+        return False
+    progress = Progress(settings.study, settings.out_dir, participant)
+    return progress.resume() and progress.next_game() is None
 
 
 def _offered(settings: ServeSettings) -> dict[str, Any]:
@@ -187,23 +181,26 @@ class TokenGate:
 
 
 class Connection:
-    """One page's websocket: its player id, then its games, one at a time."""
+    """One page's websocket: its participant, then their games, one at a time."""
 
-    def __init__(self, websocket: WebSocket, settings: ServeSettings) -> None:
+    def __init__(self, websocket: WebSocket, settings: ServeSettings, player: str) -> None:
         self.websocket, self.settings = websocket, settings
-        self.player = f"p{secrets.token_hex(4)}"  # the server's id: nothing personal asked
+        self.player = player  # the server's id: nothing personal asked
         self.session: PlaySession | None = None
+        self.link: GameLink | None = None
         self.game: asyncio.Task | None = None
         self.limit = RateLimit()
-        self.dropped = 0
-        self.pings: dict[int, float] = {}  # unanswered pings: their send times
-        self.ping_count = 0
+        self.dropped = 0  # the connection's, between games too
+        self.ping_ids = itertools.count(1)  # unique over the connection's games
         self.progress = None if settings.study is None else \
             Progress(settings.study, settings.out_dir, self.player)
         self.playing: tuple[Condition, int] | None = None  # (a study's) condition and game
 
     async def run(self) -> None:
         await self.send({"type": "hello", "player": self.player, **_offered(self.settings)})
+        if self.progress is not None and await asyncio.to_thread(self.progress.resume) \
+                and self.progress.played:
+            await self.send(self.progress.describe_next())  # a returning participant
         try:
             while True:
                 await self._handle(await self.websocket.receive_text())
@@ -211,7 +208,8 @@ class Connection:
             pass  # the page went away (a RuntimeError: it closed as we read)
         finally:
             if self.game is not None and not self.game.done():
-                self.game.cancel()  # the game's own finally saves it, unfinished
+                self.game.cancel()  # the game's own path saves it, unfinished
+            if self.game is not None:
                 await asyncio.gather(self.game, return_exceptions=True)
             if self.progress is not None:
                 await asyncio.to_thread(self.progress.close)
@@ -235,13 +233,14 @@ class Connection:
             session.hold(message["held"])
         elif session is not None and kind == "release":
             session.release()
-        elif session is not None and kind == "pong" and message["id"] in self.pings:
-            sent = self.pings.pop(message["id"])
-            session.record.round_trips_ms.append(round(1000 * (time.monotonic() - sent), 2))
+        elif session is not None and kind == "pong" and self.link is not None:
+            trip = self.link.pong(message["id"], time.monotonic())
+            if trip is not None:
+                session.record.round_trips_ms.append(trip)
 
     def _drop(self) -> None:
         self.dropped += 1
-        if self.session is not None:
+        if self.session is not None and self.game is not None and not self.game.done():
             self.session.record.dropped_messages += 1
 
     async def _start(self, partner_id: str | None) -> None:
@@ -255,7 +254,8 @@ class Connection:
             if self.playing is None:
                 await self.send(self.progress.describe_next())
                 return
-            partner, instruction = partner_of(self.playing[0]), self.playing[0].instruction
+            condition = self.playing[0]
+            partner, instruction = settings.study_partners[condition.name], condition.instruction
         else:
             partner = self._partner(partner_id)
         if partner is None:
@@ -264,16 +264,36 @@ class Connection:
             return
         self.session = await asyncio.to_thread(
             PlaySession, partner, settings.seconds, settings.out_dir, self.player, instruction)
-        self.session.record.dropped_messages = self.dropped
-        self.game = asyncio.create_task(self._play(self.session))
+        self.link = GameLink(self.ping_ids)
+        self.game = asyncio.create_task(self._play(self.session, self.link))
+        self.game.add_done_callback(self._ended)
 
     def _partner(self, partner_id: str | None) -> Partner | None:
         if self.settings.fixed is not None:
             return self.settings.fixed
         return next((p for p in self.settings.partners if p.id == partner_id), None)
 
-    async def _play(self, session: PlaySession) -> None:
-        """The countdown, then the game's ticks at the control rate, then the save."""
+    def _ended(self, game: asyncio.Task) -> None:
+        """A game task that failed: one line in the log, and the page's connection closed
+        (its game saved first, by its own path)."""
+        if game.cancelled() or game.exception() is None:
+            return
+        error = game.exception()
+        if isinstance(error, (WebSocketDisconnect, RuntimeError, ConnectionError)):
+            return  # the page went while a frame was sent: the receive loop ends too
+        LOG.error("anc serve: the game of %s stopped: %s: %s", self.player,
+                  type(error).__name__, error)
+        asyncio.ensure_future(self._close())
+
+    async def _close(self) -> None:
+        try:
+            await self.websocket.close(code=1011)
+        except (WebSocketDisconnect, RuntimeError):
+            pass
+
+    async def _play(self, session: PlaySession, link: GameLink) -> None:
+        """The countdown, then the game's ticks at the control rate, then the save: on one
+        path whether the game finished or was cut (:func:`save_game`)."""
         loop = asyncio.get_running_loop()
         ticker: Ticker | None = None
         finished = False
@@ -294,31 +314,22 @@ class Connection:
                 await self.send(session.frame())
                 if loop.time() >= next_ping:
                     next_ping += PING_EVERY_S
-                    await self._ping()
+                    await self.send({"type": "ping", "id": link.ping(time.monotonic())})
             finished = True
         finally:
-            if not finished:  # (cancelled: the page went, or the server stops) saved at once
-                self._saved(session, session.save(False, ticker), False, ticker)
-        saved = await asyncio.to_thread(session.save, True, ticker)
-        await asyncio.to_thread(self._saved, session, saved, True, ticker)
+            saved = await save_game(session, finished, ticker,
+                                    lambda path: self._saved(session, path, finished, ticker))
         await self.send({"type": "over", "outcome": session.played(True, ticker)["outcome"],
                          "saved": saved.name if saved else None, "ticks": ticker.ticks,
                          "late_ticks": ticker.late, "tick_interval_ms": ticker.interval_ms()})
         if self.progress is not None:
             await self.send(self.progress.describe_next())
 
-    def _saved(self, session: PlaySession, path: Path | None, finished: bool,
+    def _saved(self, session: PlaySession, path: Path, finished: bool,
                ticker: Ticker | None) -> None:
-        """Keep a saved game's path, and in a study its row in the record."""
-        if path is None:
-            return
+        """Keep a saved game's path, and in a study its row in the record (in the saving
+        thread: :func:`save_game`)."""
         self.settings.games_saved.append(path)
         if self.progress is not None and self.playing is not None:
             condition, game = self.playing
             self.progress.saved(condition, game, path, session.played(finished, ticker))
-
-    async def _ping(self) -> None:
-        """A ping the page answers at once: its round trip is kept with the game."""
-        self.ping_count += 1
-        self.pings[self.ping_count] = time.monotonic()
-        await self.send({"type": "ping", "id": self.ping_count})

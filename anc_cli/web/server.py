@@ -8,20 +8,24 @@ in the printed URL (as Jupyter does).
 from __future__ import annotations
 
 import ipaddress
+import multiprocessing
 import os
 import secrets
+import shutil
 import signal
 import socket
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
 
 from anc_cli.atomic import unwritable
 from anc_cli.sim.baselines import BASELINES
-from anc_cli.store.format import ArtefactError, read_header
 from anc_cli.store.study import open_record, read_study
-from anc_cli.web.app import SETTINGS_ENV, ServeSettings, make_app, settings_to_json
-from anc_cli.web.session import Partner, partners_in
+from anc_cli.web.app import make_app
+from anc_cli.web.partners import Partner, baseline_partner, partners_in, robot_partner
+from anc_cli.web.runtime import participant_secret, study_partners
+from anc_cli.web.settings import ServeSettings, settings_from_file, settings_to_json
 
 
 class ServeError(ValueError):
@@ -46,19 +50,24 @@ def fixed_partner(controller: Path | None, baseline: str | None) -> Partner | No
         if baseline not in BASELINES:
             raise ServeError(f"--baseline must be one of {', '.join(BASELINES)}, got "
                              f"'{baseline}'")
-        return Partner(f"baseline:{baseline}", f"{baseline} (baseline)", None, baseline)
-    if controller is not None:
-        if read_header(controller)["anc_kind"] != "evolution":
-            raise ArtefactError(controller, "is not an evolution artefact (--controller)")
-        return Partner(f"robot:{controller.stem}", controller.stem, controller)
+        return baseline_partner(baseline)
+    if controller is not None:  # loaded now: a robot that cannot play is refused at once
+        return robot_partner(controller)
     return None
+
+
+def default_max_games() -> int:
+    """Games at once by default: 10 a core (bench/serve.py: 20 players on this project's
+    2-core machine keep a tick interval p99 under 20 ms)."""
+    return 10 * (os.cpu_count() or 1)
 
 
 def prepare(out_dir: Path, robots: Path | None, fixed: Partner | None, token: str | None,
             host: str, seconds: float, instruction: str,
-            study_file: Path | None = None) -> ServeSettings:
-    """The server's settings, every input checked (ServeError or ArtefactError, one line).
-    With ``study_file``, its study (its games' length) and its record in ``out_dir``."""
+            study_file: Path | None = None, max_games: int | None = None) -> ServeSettings:
+    """The server's settings, every input checked (ServeError or ArtefactError, one line),
+    every robot offered loaded. With ``study_file``, its study (its games' length, its
+    conditions' robots) and its record in ``out_dir``."""
     if (problem := unwritable(out_dir, folder=True)) is not None:
         raise ServeError(f"--out-dir {out_dir}: {problem}")
     study = None if study_file is None else read_study(study_file)
@@ -66,13 +75,17 @@ def prepare(out_dir: Path, robots: Path | None, fixed: Partner | None, token: st
         raise ServeError(f"--robots {robots}: not a folder")
     if token is None and not is_loopback(host):
         token = secrets.token_urlsafe(24)
+    offered = partners_in(robots)
+    in_study = {} if study is None else study_partners(study)
     out_dir.mkdir(parents=True, exist_ok=True)
     if study is not None:
         open_record(out_dir, study)
         seconds = study.seconds
-    return ServeSettings(out_dir=out_dir, partners=partners_in(robots), fixed=fixed,
+    return ServeSettings(out_dir=out_dir, partners=offered, fixed=fixed,
                          seconds=seconds, instruction=instruction, token=token,
-                         robots=robots, study_file=study_file, study=study)
+                         robots=robots, study_file=study_file, study=study,
+                         study_partners=in_study, secret=participant_secret(out_dir),
+                         max_games=max_games or default_max_games())
 
 
 def bound(host: str, port: int) -> socket.socket:
@@ -110,40 +123,68 @@ def serve(settings: ServeSettings, sock: socket.socket, ready: Callable[[str], N
 
     options = {"log_level": "warning", "ws": "websockets-sansio", "lifespan": "off",
                "access_log": False}
+    settings.runtime_dir = Path(tempfile.mkdtemp(prefix="anc-serve-"))  # (mode 0700)
     ready(url_of(sock, host, settings.token))
-    if workers <= 1:
-        uvicorn.Server(uvicorn.Config(make_app(settings), **options)).run(sockets=[sock])
-        return
-    os.environ[SETTINGS_ENV] = settings_to_json(settings)
-    config = uvicorn.Config("anc_cli.web.app:app_from_environment", factory=True,
-                            workers=workers, **options)
-    _supervised(config, sock)
+    try:
+        if workers <= 1:
+            uvicorn.Server(uvicorn.Config(make_app(settings), **options)).run(sockets=[sock])
+        else:
+            _supervised(settings, options, sock, workers)
+    finally:
+        shutil.rmtree(settings.runtime_dir, ignore_errors=True)
 
 
-def _supervised(config, sock: socket.socket) -> None:
-    """uvicorn's worker processes, each on a socket of its own at ``sock``'s address (the
-    kernel spreads the connections over them: one shared socket let one process take nearly
-    all); the signal that stopped them is raised again."""
-    from uvicorn.supervisors.multiprocess import Process
+def write_settings(settings: ServeSettings) -> Path:
+    """The settings for the worker processes, in a file only this user can read (mode
+    0600, in the server's own 0700 folder): the token and the participants' secret never
+    pass through the environment."""
+    fd, name = tempfile.mkstemp(prefix="settings-", suffix=".json", dir=settings.runtime_dir)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(settings_to_json(settings))
+    return Path(name)
 
+
+def _worker(settings_file: str, options: dict, sock: socket.socket) -> None:
+    """One worker process: the app from the settings file, uvicorn on its socket (uvicorn's
+    public ``Server.run``; its own SIGINT/SIGTERM handling stops it gracefully, saving a game
+    under way). It dies with the server, however the server dies."""
+    import uvicorn
+
+    from anc_cli.evolve.worker import die_with
+
+    die_with(os.getppid(), default_sigterm=False)
+    app = make_app(settings_from_file(Path(settings_file)))
+    uvicorn.Server(uvicorn.Config(app, **options)).run(sockets=[sock])
+
+
+def _supervised(settings: ServeSettings, options: dict, sock: socket.socket,
+                workers: int) -> None:
+    """``workers`` processes (multiprocessing's spawn: a fresh interpreter each), each on a
+    socket of its own at ``sock``'s address (the kernel spreads the connections over them:
+    one shared socket let one process take nearly all); the signal that stopped them is
+    raised again."""
     host, port = sock.getsockname()[:2]
-    sockets = [sock, *(bound(host, port) for _ in range(config.workers - 1))]
+    sockets = [sock, *(bound(host, port) for _ in range(workers - 1))]
+    settings_file = write_settings(settings)
     stops = (signal.SIGINT, signal.SIGTERM)
     previous = {sig: signal.getsignal(sig) for sig in stops}
     stopped: list[int] = []
     for sig in stops:
         signal.signal(sig, lambda number, frame: stopped.append(number))
-    processes = [Process(config, [one]) for one in sockets]
+    spawn = multiprocessing.get_context("spawn")
+    processes = [spawn.Process(target=_worker, args=(str(settings_file), options, one),
+                               name=f"anc-serve-{k}") for k, one in enumerate(sockets)]
     try:
         for process in processes:
             process.start()
-        while not stopped and all(process.process.is_alive() for process in processes):
+        while not stopped and all(process.is_alive() for process in processes):
             time.sleep(0.2)
     finally:
         for process in processes:
             process.terminate()  # SIGTERM: each stops gracefully, saving a game under way
         for process in processes:
             process.join()
+        settings_file.unlink(missing_ok=True)
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     if stopped:

@@ -12,8 +12,11 @@ showed, the instruction, who played and the round-trip times measured during the
 
 from __future__ import annotations
 
+import asyncio
+import itertools
 import secrets
 import statistics
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -25,73 +28,13 @@ from anc_cli.config import WorldConfig
 from anc_cli.sim.game import SQUEEZE_RANGE, squeeze_word
 from anc_cli.sim.wall import HumanAction
 from anc_cli.sim.world import World, default_ball_start
-from anc_cli.stages.record import LiveGame, player_robot
+from anc_cli.stages.record import LiveGame, Ticker
 from anc_cli.store.trace import write_trace
-from anc_cli.view.scene import view_box
+from anc_cli.view.keys import HOLDABLE, action_of
+from anc_cli.view.scene import frame_geometry
+from anc_cli.web.partners import Partner
 
-HOLDABLE = ("left", "right", "up", "down")
 COUNTDOWN_S = 3  # s
-
-
-@dataclass(frozen=True)
-class Partner:
-    """A robot a person can play beside: a baseline (``artefact`` None) or an evolved run."""
-
-    id: str  # what the page names it by (never a path)
-    name: str
-    artefact: Path | None = None
-    baseline: str = "straight"
-
-    def describe(self) -> dict[str, str]:
-        return {"id": self.id, "name": self.name}
-
-
-def partners_in(robots: Path | None, baselines: tuple[str, ...] = ("straight", "wave")
-                ) -> list[Partner]:
-    """The baselines, then every evolution artefact in ``robots`` (sorted by name); an id is
-    ``baseline:NAME`` or ``robot:STEM``."""
-    found = [Partner(f"baseline:{name}", f"{name} (baseline)", None, name) for name in baselines]
-    if robots is not None:
-        from anc_cli.store.format import read_header
-
-        for path in sorted(robots.glob("*.h5")):
-            try:
-                kind = read_header(path)["anc_kind"]
-            except Exception:  # not an artefact: not a partner  # noqa: BLE001
-                continue
-            if kind == "evolution":
-                found.append(Partner(f"robot:{path.stem}", path.stem, path))
-    return found
-
-
-class Ticker:
-    """Deadlines ``start + k * dt`` (s, on ``clock``'s time): :meth:`wait` says how long until
-    tick k's, :meth:`tick` counts tick k played (late when over ``dt`` past its deadline)."""
-
-    def __init__(self, start: float, dt: float) -> None:
-        self.start, self.dt = start, dt
-        self.ticks, self.late = 0, 0
-        self.intervals: list[float] = []  # s between the ticks as played
-        self._last: float | None = None
-
-    def wait(self, now: float) -> float:
-        return max(0.0, self.start + self.ticks * self.dt - now)
-
-    def tick(self, now: float) -> None:
-        if now - (self.start + self.ticks * self.dt) > self.dt:
-            self.late += 1
-        if self._last is not None:
-            self.intervals.append(now - self._last)
-        self._last = now
-        self.ticks += 1
-
-    def interval_ms(self) -> dict[str, float | None]:
-        """The intervals between ticks: median, 99th percentile and largest, ms."""
-        if not self.intervals:
-            return {"median": None, "p99": None, "max": None}
-        ms = 1000.0 * np.array(self.intervals)
-        return {"median": round(float(np.median(ms)), 2),
-                "p99": round(float(np.percentile(ms, 99)), 2), "max": round(float(ms.max()), 2)}
 
 
 @dataclass
@@ -110,7 +53,7 @@ class PlaySession:
 
     def __init__(self, partner: Partner, seconds: float, out_dir: Path, player: str,
                  instruction: str = "", world: WorldConfig | None = None) -> None:
-        robot, cfg, _ = player_robot(partner.artefact, partner.baseline, world)
+        robot, cfg = partner.play(world)
         self.cfg = cfg
         self.world = World(cfg, default_ball_start(cfg))
         self.game = LiveGame(self.world, robot, round(seconds / cfg.control_dt))
@@ -130,9 +73,7 @@ class PlaySession:
         self.release_asked = True
 
     def action(self) -> HumanAction:
-        move = (-1 if "left" in self.held else 0) + (1 if "right" in self.held else 0)
-        bend = (1 if "up" in self.held else 0) + (-1 if "down" in self.held else 0)
-        return HumanAction(move, bend)
+        return action_of(self.held)
 
     # ------------------------------------------------------------------ ticks
     def step(self) -> None:
@@ -168,11 +109,8 @@ class PlaySession:
 
     def world_info(self) -> dict[str, Any]:
         """The frame's fixed parts: the picture's box, sizes, the exit and floor, the range."""
-        box, cfg = view_box(self.cfg), self.cfg
-        return {"box": [box.x0, box.x1, box.y0, box.y1], "ball_radius": cfg.ball_radius,
-                "segment_width": cfg.segment_width, "segment_length": cfg.segment_length,
-                "n_joints": cfg.n_joints,
-                "exit_height": (cfg.n_joints + 1) * cfg.segment_length,
+        cfg = self.cfg
+        return {**frame_geometry(cfg), "n_joints": cfg.n_joints,
                 "squeeze_range_cm": [100 * v for v in SQUEEZE_RANGE],
                 "seconds": self.game.max_ticks * cfg.control_dt, "dt": cfg.control_dt}
 
@@ -181,10 +119,12 @@ class PlaySession:
         """Write the game (atomically) as a trace artefact; None when no tick was played."""
         if not self.game.actions or self.saved is not None:
             return self.saved
-        trace = self.game.trace("human")
+        trace, record = self.game.trace("human"), self.record
         stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
         path = self.out_dir / f"game-{stamp}-{self.record.player}-{secrets.token_hex(3)}.h5"
-        self.saved = write_trace(path, trace, seed=0, played=self.played(finished, ticker))
+        inputs = [] if record.partner.robot is None else [record.partner.robot.ref()]
+        self.saved = write_trace(path, trace, seed=0, played=self.played(finished, ticker),
+                                 inputs=inputs)
         return self.saved
 
     def played(self, finished: bool, ticker: Ticker | None) -> dict[str, Any]:
@@ -193,8 +133,10 @@ class PlaySession:
         trips = record.round_trips_ms
         return {
             "partner": record.partner.id, "partner_name": record.partner.name,
-            "partner_artefact": None if record.partner.artefact is None
-            else str(record.partner.artefact),
+            "partner_artefact": None if record.partner.robot is None
+            else str(record.partner.robot.path),
+            "partner_sha256": None if record.partner.robot is None
+            else record.partner.robot.sha256,
             "outcome": None if end is None else end.outcome,
             "decided_tick": None if end is None else end.tick,
             "finished": finished, "instruction": record.instruction, "player": record.player,
@@ -206,3 +148,45 @@ class PlaySession:
             "tick_interval_ms": None if ticker is None else ticker.interval_ms(),
             "dropped_messages": record.dropped_messages,
         }
+
+
+async def save_game(session: PlaySession, finished: bool, ticker: Ticker | None,
+                    keep) -> Path | None:
+    """Save a game and keep it (``keep(path)``: its study row), in one thread call; a cancel
+    while it runs waits for it to end, then goes on: the game is saved with its row, or
+    neither (a cancel never lands between the two)."""
+    def write() -> Path | None:
+        path = session.save(finished, ticker)
+        if path is not None:
+            keep(path)
+        return path
+
+    saving = asyncio.ensure_future(asyncio.to_thread(write))
+    try:
+        return await asyncio.shield(saving)
+    except asyncio.CancelledError:
+        await asyncio.wait([saving])  # (the thread cannot be cut: the file and row are made)
+        raise
+
+
+@dataclass
+class GameLink:
+    """What one game keeps of its connection: its pings, unanswered ones pruned. The ids
+    come from the connection's one count (``ids``), so a late pong of an earlier game is
+    no ping of this one."""
+
+    ids: Iterator[int] = field(default_factory=lambda: itertools.count(1))
+    pings: dict[int, float] = field(default_factory=dict)  # id -> send time (monotonic s)
+
+    def ping(self, now: float, keep_s: float = 10.0) -> int:
+        """A new ping's id (pings unanswered for ``keep_s`` are forgotten)."""
+        for old in [k for k, sent in self.pings.items() if now - sent > keep_s]:
+            del self.pings[old]
+        ping_id = next(self.ids)
+        self.pings[ping_id] = now
+        return ping_id
+
+    def pong(self, ping_id: int, now: float) -> float | None:
+        """The round trip of the answered ping, ms (None: not this game's, or forgotten)."""
+        sent = self.pings.pop(ping_id, None)
+        return None if sent is None else round(1000 * (now - sent), 2)

@@ -1,6 +1,8 @@
-"""A participant's way through a study (:mod:`anc_cli.store.study`), one connection long:
-registered at their first game (an id and a number from the server, the conditions in their
-counterbalanced order), then each condition's games in turn, each recorded once saved."""
+"""A participant's way through a study (:mod:`anc_cli.store.study`): registered at their
+first game (an id and a number from the server, the conditions in their counterbalanced
+order), then each condition's games in turn, each recorded once saved. A participant who
+comes back (a reload, a reconnect: the same id, :mod:`anc_cli.web.runtime`) resumes at their
+next game, in a new session."""
 
 from __future__ import annotations
 
@@ -10,15 +12,6 @@ from typing import Any
 
 from anc_cli.store import study as record
 from anc_cli.store.study import Condition, Study
-from anc_cli.web.session import Partner
-
-
-def partner_of(condition: Condition) -> Partner:
-    """The partner a condition names."""
-    if condition.robot is not None:
-        return Partner(condition.partner, condition.robot.stem, condition.robot)
-    name = condition.partner.split(":", 1)[1]
-    return Partner(condition.partner, f"{name} (baseline)", None, name)
 
 
 @dataclass
@@ -33,11 +26,22 @@ class Progress:
     session: int | None = None
     played: int = 0  # games saved so far
 
+    def resume(self) -> bool:
+        """A participant the record knows: their number, order and games played so far
+        (True), else nothing (False: they register at their first game)."""
+        found = record.participant_record(self.folder, self.participant)
+        if found is None:
+            return False
+        self.number, self.order, self.played = found
+        return True
+
     def register(self) -> None:
-        """(At the first game.) The participant's number and order, and a session."""
-        if self.number is None:
+        """(At the first game of this connection.) The participant's number and order (new,
+        or the record's), and a session."""
+        if self.number is None and not self.resume():
             self.number, self.order = record.new_participant(self.folder, self.study,
                                                              self.participant)
+        if self.session is None:
             self.session = record.new_session(self.folder, self.participant)
 
     def next_game(self) -> tuple[Condition, int] | None:

@@ -48,7 +48,7 @@ function segment(ends, width, colour) {
 function draw(frame) {
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   const [x0] = world.box;
-  const [, floorY] = toCanvas(x0, 0);
+  const [, floorY] = toCanvas(x0, world.floor);
   ctx.fillStyle = "#e9e4da"; ctx.fillRect(0, floorY, canvas.width, canvas.height - floorY);
   ctx.strokeStyle = "#8c8577"; ctx.lineWidth = 2;
   ctx.beginPath(); ctx.moveTo(0, floorY); ctx.lineTo(canvas.width, floorY); ctx.stroke();

@@ -21,6 +21,7 @@ let frames = [];         // every frame of the last game, for its replay
 let playing = false;
 let replayTimer = null;
 let inStudy = false;     // a study's page: the server says when the next game may start
+let refused = false;     // the server said why it closes (full, another tab): keep its words
 
 function connect() {
   const token = new URLSearchParams(location.search).get("token");
@@ -28,7 +29,9 @@ function connect() {
   const query = token ? `?token=${encodeURIComponent(token)}` : "";
   socket = new WebSocket(`${scheme}://${location.host}/ws${query}`);
   socket.onmessage = (event) => receive(JSON.parse(event.data));
-  socket.onclose = () => setState("disconnected", "The server closed the connection: reload the page.");
+  socket.onclose = () => {
+    if (!refused) setState("disconnected", "The server closed the connection: reload the page.");
+  };
 }
 
 function send(message) {
@@ -51,6 +54,10 @@ function receive(message) {
     case "next": return next(message);
     case "done": return done(message);
     case "error": return setState(statusBox.dataset.state, message.message);
+    case "full":
+    case "refused":
+      refused = true; startButton.disabled = true;
+      return setState(message.type, message.message);
   }
 }
 
