@@ -22,6 +22,8 @@ run ``fresh``          (4, d)                      fresh noise draw d of ``anc r
 run ``cma``            (5, g)                      generation g's samples (``--strategy cma``)
 bot                    none: ``default_rng(seed)``  a scripted human's habits (``--bot``)
 report ``bootstrap``   (100,), seed 0              the bootstrap CIs of ``anc report`` on a sweep
+learning seed          (200, participant, g)       the seed of a participant's g-th live
+                                                   learning job (``anc serve --learn``)
 =====================  ==========================  ==========================================
 
 The pretraining and the run keys are spawn keys of different lengths, so no pretraining stream
@@ -37,6 +39,7 @@ import numpy as np
 PRETRAIN_STREAMS = {"timing": 1, "wave": 2, "position": 3, "presence": 4, "contacts": 5}
 RUN_STREAMS = {"initial": 1, "mutation": 2, "noise": 3, "fresh": 4, "cma": 5}
 REPORT_STREAMS = {"bootstrap": 100}  # far from the pretraining keys: never one of theirs
+LEARNING_KEY = 200  # a live learning job's run seed, by the server's seed and the participant
 
 
 def pretrain_stream(seed: int, name: str) -> np.random.Generator:
@@ -56,6 +59,13 @@ def run_stream(seed: int, name: str, index: int = 0, partner: int = 0) -> np.ran
 def report_stream(name: str) -> np.random.Generator:
     """A report's stream (its statistics are of artefacts: no run's seed is theirs)."""
     return _generator(0, (REPORT_STREAMS[name],))
+
+
+def learning_seed(seed: int, participant: int, generation: int) -> int:
+    """The run seed (a 32-bit int) of participant ``participant``'s ``generation``-th live
+    learning job on a server of ``seed``: the job is an ``anc evolve`` run of that seed."""
+    sequence = np.random.SeedSequence(seed, spawn_key=(LEARNING_KEY, participant, generation))
+    return int(sequence.generate_state(1)[0])
 
 
 def bot_stream(seed: int) -> np.random.Generator:

@@ -26,6 +26,7 @@ import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
@@ -95,6 +96,10 @@ class Page:
     def instruction(self) -> str:
         return self.driver.find_element(self.by.ID, "instruction").text
 
+    def robot_label(self) -> str:
+        """What the page says of the robot played (``anc serve --learn``; "" otherwise)."""
+        return self.driver.find_element(self.by.ID, "robot-label").text
+
     def squeeze_cm(self) -> float:
         value = self.status.get_attribute("data-squeeze-cm")
         return float(value) if value else 0.0
@@ -133,6 +138,7 @@ class Page:
 def play(page: Page, habits: str, rng: np.random.Generator, partner: str | None) -> dict:
     """One game by a player of ``habits`` whose choices ``rng`` draws."""
     page.start(partner)
+    robot = page.robot_label()
     if habits == "instructed":
         habits = "low" if "passive" in page.instruction().lower() else "high"
     aim_cm = 0.0 if habits == "careless" else rng.uniform(1.5, 5.0)
@@ -152,7 +158,7 @@ def play(page: Page, habits: str, rng: np.random.Generator, partner: str | None)
                 page.hold("LEFT", 0.1)
         else:
             time.sleep(0.1)
-    return {"habits": habits, "aim_cm": round(aim_cm, 2), **page.result()}
+    return {"habits": habits, "aim_cm": round(aim_cm, 2), "robot": robot, **page.result()}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -166,6 +172,8 @@ def main(argv: list[str] | None = None) -> None:
                         "(baseline:straight, robot:NAME); default: the page's first")
     parser.add_argument("--reload-every", type=int, default=0,
                         help="reload the page after every K games (0: never)")
+    parser.add_argument("--screenshot", type=Path, default=None,
+                        help="save the page as it stands after the last game (PNG)")
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     with browser() as driver:
@@ -178,6 +186,9 @@ def main(argv: list[str] | None = None) -> None:
             except StopIteration:  # (a study's participant has played every game)
                 break
             print(json.dumps({**game, "participant": page.participant()}), flush=True)
+        if args.screenshot is not None:
+            time.sleep(1.0)  # (the learning message follows the outcome)
+            driver.save_screenshot(str(args.screenshot))
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ EXPECTED = {
     "evolve.py": ("evaluation/physics ratio: ", "workers 2/1 ratio (children 2): ",
                   "two cores' ceiling", "racing against 4 partners", "following (one trace",
                   "tick cost per joint", "one tick, us: physics"),
+    "learn.py": ("player 1: ", "learn on (low): games 1-2 won", "games saved 2/2"),
     "nets.py": ("world tick (12 physics substeps)", "presence net 48-8-1", "5-flop tick"),
     "serve.py": ("players 2: tick interval p99", "games saved 2/2"),
     "world.py": ("control ticks/s", "ratio full tick / bare steps"),

@@ -120,3 +120,54 @@ def test_a_reload_resumes_the_study_participant_at_their_next_game(tmp_path):
     assert participant["id"] == played[0]["participant"]
     assert [g["condition"] for g in participant["games"]] == participant["order"]
     assert all(g["finished"] for g in participant["games"])
+
+
+LEARNING_STUDY = """
+[study]
+name = "learning"
+games_per_condition = 3
+seconds = 4
+
+[[conditions]]
+name = "passive"
+instruction = "Stay mostly passive: let the robot do the work."
+robot = "{robot}"
+learn = true
+"""
+
+
+def test_a_learning_study_in_the_browser_renews_the_robot_between_games(tmp_path):
+    """A study whose condition learns, played in chromium: the page names the robot of
+    each game (the start one first, then robots learnt from the player's games), shows
+    the games so far, and the record keeps each game beside the robot it was played
+    with (a small budget: the machinery, not the learning)."""
+    from anc_cli.learn.lineage import Lineage
+    from tests.test_serve_trust import lifting_robot
+
+    robot = lifting_robot(tmp_path / "artefacts")
+    study = tmp_path / "study.toml"
+    study.write_text(LEARNING_STUDY.format(robot=robot))
+    games = tmp_path / "games"
+    log = tmp_path / "serve.log"  # (a file: a pipe no one reads could fill and stall it)
+    with log.open("w") as stderr:
+        process = subprocess.Popen([sys.executable, "-m", "anc_cli", "serve", "--port", "0",
+                                    "--study", str(study), "--out-dir", str(games),
+                                    "--learn-workers", "1", "--learn-evaluations", "4"],
+                                   stdout=subprocess.PIPE, stderr=stderr, text=True)
+    try:
+        line = process.stdout.readline()
+        assert line.startswith("anc serve: playing at "), log.read_text()
+        played = browser_games(line.split()[4], "--games", "3", "--habits", "instructed",
+                               "--seed", "6", "--screenshot", str(tmp_path / "page.png"))
+    finally:
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=60)
+    assert len(played) == 3
+    labels = [game["robot"] for game in played]
+    assert labels[0] == "You play beside robot 0, the one you started beside.", labels
+    assert "learnt from your game" in labels[2], labels
+    participant = played[0]["participant"]
+    lineage = Lineage.load(games / "learning" / f"{participant}-passive")
+    assert [game.number for game in lineage.games] == [1, 2, 3]
+    assert lineage.games[2].robot >= 1 and all(g.finished for g in lineage.games)
+    assert (tmp_path / "page.png").stat().st_size > 10_000

@@ -34,10 +34,11 @@ MAY_IMPORT = {
     "stages": {"leaves", "sim", "brain", "evolve", "store", "view"},
     "report": {"leaves", "brain", "store", "stages"},
     "envs": {"leaves", "sim", "store", "view", "stages"},
-    "web": {"leaves", "sim", "brain", "evolve", "store", "view", "stages"},
+    "learn": {"leaves", "sim", "brain", "evolve", "store", "stages"},
+    "web": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "learn"},
     "api": {"leaves", "sim", "brain", "evolve", "store", "stages", "report"},  # (a facade)
     "cli": {"leaves", "sim", "brain", "evolve", "store", "view", "stages", "report", "envs",
-            "web"},
+            "learn", "web"},
 }
 # the package's root registers the Gymnasium env (anc_cli.envs' __init__ imports no module of
 # anc), so that gym.make("anc/CoconutDance-v0") works once anc_cli is imported

@@ -186,6 +186,10 @@ def evolve(
     tls_key: TlsKeyOption = None,
     resume: Annotated[bool, typer.Option("--resume",
                                          help="Continue the run stored in --out.")] = False,
+    start: Annotated[Path | None, typer.Option(
+        "--start", help="Start from this evolution run's best chromosome (a warm start, "
+        "recorded as an input; restarts go back to it), not from --seed's initial one. It "
+        "must have been evolved with the same controller options.")] = None,
     checkpoint_seconds: Annotated[float, typer.Option("--checkpoint-seconds", min=0.0,
                                                       help="Checkpoint interval, s.")] = 5.0,
     preset: Annotated[str | None, typer.Option(
@@ -220,7 +224,7 @@ evolve.__doc__ += f"""
     """
 
 PANELS = {  # anc evolve --help, in panels
-    "Inputs and output": ("--trace", "--out", "--weights-dir", "--resume",
+    "Inputs and output": ("--trace", "--out", "--weights-dir", "--start", "--resume",
                           "--checkpoint-seconds", "--preset"),
     "Budget": ("--accepted", "--evaluations", "--minutes", "--target", "--until-unbeatable"),
     "Search": ("--children", "--compare", "--resolution", "--mutation-size",
@@ -275,7 +279,7 @@ def request_of(params: dict[str, Any], command: str = "anc evolve") -> EvolveReq
                                     touch_gene=p["touch_gene"],
                                     latch_weight=p["latch_weight"]),
         stop=stop, resume=p["resume"], checkpoint_every_s=p["checkpoint_seconds"],
-        preset=p.get("preset"))
+        preset=p.get("preset"), start=p.get("start"))
 
 
 # the EvolveConfig fields the options set

@@ -8,14 +8,17 @@ from typing import Annotated
 
 import typer
 
-from anc_cli.cli.app import CliError, app
+from anc_cli.cli.app import CliError, TlsCaOption, TlsCertOption, TlsKeyOption, app
 
 
 @app.command(epilog="Examples: anc serve (http://127.0.0.1:8000/, games into traces/played) ; "
              "anc serve --robots artefacts --out-dir traces/played ; anc serve --controller "
              "artefacts/evolved-low.h5 --instruction 'stay mostly passive' ; anc serve --host "
-             "0.0.0.0 --port 8000 (for other machines: a token is made and printed in the URL)")
+             "0.0.0.0 --port 8000 (for other machines: a token is made and printed in the URL) ; "
+             "anc serve --controller artefacts/evolved-high-partners.h5 --learn (the robot "
+             "learns from each player's games)")
 def serve(
+    ctx: typer.Context,
     host: Annotated[str, typer.Option("--host", help="The address to listen on. Any but "
                                       "127.0.0.1 needs a token (made if --token is not "
                                       "given).")] = "127.0.0.1",
@@ -47,6 +50,30 @@ def serve(
         "--workers", min=1, max=64, help="Processes that play the games (each game in its "
         "connection's; one holds about 15 players at 60 ticks a second on a 2-core machine). "
         "Default: the cores.")] = min(8, os.cpu_count() or 1),
+    learn: Annotated[bool, typer.Option(
+        "--learn", help="The robot learns from each participant while they play: after each "
+        "game a learning job (anc evolve --preset live) evolves their lineage's robot on "
+        "their last games, on a Dask cluster, and their next game is beside the best robot "
+        "found so far. Games are played in one process.")] = False,
+    learn_workers: Annotated[int, typer.Option(
+        "--learn-workers", min=1, max=256, help="Local Dask worker processes for the "
+        "learning jobs (at a lower CPU priority than the games).")] = max(1, os.cpu_count() or 1),
+    learn_window: Annotated[int, typer.Option(
+        "--learn-window", min=1, max=50, help="A learning job learns from the participant's "
+        "last this many finished games.")] = 4,
+    learn_evaluations: Annotated[int | None, typer.Option(
+        "--learn-evaluations", min=1, help="A learning job's budget in mutants (default: "
+        "the live preset's).")] = None,
+    seed: Annotated[int, typer.Option(
+        "--seed", min=0, help="The server's seed: each learning job's seed derives from it, "
+        "the participant and the job's number.")] = 0,
+    scheduler: Annotated[str | None, typer.Option(
+        "--scheduler", help="Run the learning jobs on this Dask scheduler (an address, or a "
+        "scheduler file) instead of local workers; its workers must see --out-dir and the "
+        "robots' folders at the same paths.")] = None,
+    tls_ca_file: TlsCaOption = None,
+    tls_cert: TlsCertOption = None,
+    tls_key: TlsKeyOption = None,
     max_games: Annotated[int | None, typer.Option(
         "--max-games", min=1, max=10000, help="Pages playing at once; one beyond is told "
         "the server is full, so the games under way keep 60 ticks a second. Default: 10 a "
@@ -62,7 +89,8 @@ def serve(
     anc replay of the game beside that partner gives that outcome exactly. Stop with Ctrl-C:
     a game under way is saved, marked unfinished.
     """
-    from anc_cli.web.server import ServeError, bound, fixed_partner, prepare
+    from anc_cli.evolve.driver import ClusterError, TlsFiles
+    from anc_cli.web.server import LearnOptions, ServeError, bound, fixed_partner, prepare
     from anc_cli.web.server import serve as run_server
 
     try:
@@ -79,4 +107,21 @@ def serve(
     def ready(url: str) -> None:
         typer.echo(f"anc serve: playing at {url} (games into {out_dir}; Ctrl-C stops)")
 
-    run_server(settings, sock, ready, host, workers)
+    if learn and workers > 1:
+        if workers_given(ctx):
+            sock.close()
+            raise CliError("--learn plays every game in one process (it keeps the lineages): "
+                           "give --workers 1")
+        workers = 1
+    # (a study whose conditions learn uses these too, --learn or not)
+    learning = None if not (learn or study is not None) else LearnOptions(
+        learn_workers, scheduler, TlsFiles(tls_ca_file, tls_cert, tls_key), learn_window,
+        learn_evaluations, seed)
+    try:
+        run_server(settings, sock, ready, host, workers, learning)
+    except ClusterError as err:
+        raise CliError(f"anc serve --learn: {err}") from None
+
+
+def workers_given(ctx: typer.Context) -> bool:
+    return getattr(ctx.get_parameter_source("workers"), "name", "") == "COMMANDLINE"

@@ -41,6 +41,11 @@ PARTNERS = {"touch_gene": True, "latch_weight": 1.0, "ball_weight": 0.0, "touch_
             "w3_patience": 25, "effort_resolution": 0.01, "restart_unwon": 150,
             "until_unbeatable": True, "children": 4}
 
+# a live learning job of anc serve --learn (docs/playing.md, "Learning while they play"): the
+# partner robots' controller and search, at a budget one job spends between and during a
+# person's 20-s games on one worker; its start is the lineage's last robot (--start)
+LIVE = {"evaluations": 80, **CLIMBER, **PARTNERS, "restart_unwon": 0}
+
 
 @dataclass(frozen=True)
 class Preset:
@@ -76,6 +81,9 @@ PRESETS = {preset.name: preset for preset in (
            {"evaluations": 1500, "resolution": 0.01, "compare": "mean", **SINGLE_TRACE}),
     Preset("partners", "make all's partner-pool robots (traces/low/train, traces/high/train)",
            {"evaluations": 400, **CLIMBER, **PARTNERS}),
+    Preset("live", "a learning job of anc serve --learn: the partner robots' controller and "
+           "search from the lineage's last robot (--start) on a person's games",
+           LIVE),
     Preset("paper-low", "make paper's experiment 2: the paper's 19,000 mutations",
            {"evaluations": 19000, **SINGLE_TRACE}),
     Preset("paper-high", "make paper's experiment 1: the paper's 5,000 accepted mutations",

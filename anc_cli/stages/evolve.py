@@ -56,6 +56,7 @@ class EvolveRequest:
     scheduler: str | None = None  # a Dask scheduler's address or file: the games go there
     tls: TlsFiles = NO_TLS  # the client's certificates for a tls:// scheduler
     preset: str | None = None  # the named option set it was asked with (recorded, not compared)
+    start: Path | None = None  # an evolution run whose best chromosome is the initial one
 
 
 Progress = Callable[[ClimbState, float], None]
@@ -99,6 +100,22 @@ def initial_of(problem: Problem) -> np.ndarray:
                               problem.controller.touch_threshold)
 
 
+def start_chromosome(request: EvolveRequest, problem: Problem,
+                     layout: GeneLayout) -> tuple[np.ndarray, InputRef]:
+    """The best chromosome of the run ``request.start`` (a warm start: its genes, shape
+    ``(layout.size,)``) and its provenance. ArtefactError (one line) for a run evolved with
+    another controller or in another world than the request's traces."""
+    path = Path(request.start)
+    record = read_evolution(path)
+    if record.controller != request.controller:
+        differ = _differences(record.controller, request.controller)
+        raise ArtefactError(path, f"was evolved with {differ} (a start needs the same "
+                                  f"controller options)")
+    if record.world != problem.trace.world or record.layout != layout:
+        raise ArtefactError(path, "was evolved in another world config than the traces'")
+    return record.state.best().genes.copy(), input_ref(path)
+
+
 def evolve_experiment(request: EvolveRequest, progress: Progress | None = None,
                       client: Client | None = None,
                       cluster_workers: int | None = None) -> dict[str, Any]:
@@ -123,10 +140,13 @@ def _evolve(request: EvolveRequest, progress: Progress | None, client: Client | 
     problem, inputs = load_problem(request.traces, request.weights_dir, request.controller,
                                    request.seed)
     trace, layout = problem.trace, layout_of(problem)
+    start = None if request.start is None else start_chromosome(request, problem, layout)
+    if start is not None:
+        inputs.append(start[1])
     stop = stop_rule(request, problem)
     record = _resumable(request, inputs) if request.resume and request.out.exists() else None
     if record is None:
-        initial = initial_of(problem)
+        initial = initial_of(problem) if start is None else start[0]
         first = evaluate(problem, initial, 0)
         state, elapsed = ClimbState.start(initial, first, request.evolve), 0.0
     else:

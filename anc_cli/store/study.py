@@ -47,7 +47,7 @@ from anc_cli.store.format import ArtefactError, read_header
 
 DATABASE = "study.sqlite"
 STUDY_KEYS = {"name", "intro", "games_per_condition", "seconds", "held_out_every"}
-CONDITION_KEYS = {"name", "instruction", "partner", "robot"}
+CONDITION_KEYS = {"name", "instruction", "partner", "robot", "learn", "probe_every"}
 
 
 @dataclass(frozen=True)
@@ -59,6 +59,8 @@ class Condition:
     instruction: str
     partner: str = baseline_id("straight")
     robot: Path | None = None
+    learn: bool = False  # the robot learns from each participant's games (anc serve's --learn)
+    probe_every: int = 0  # every k-th game of it beside the frozen start robot (0: none)
 
 
 @dataclass(frozen=True)
@@ -138,12 +140,30 @@ def _condition(path: Path, k: int, entry: Any) -> Condition:
         if read_header(robot)["anc_kind"] != "evolution":
             raise ArtefactError(path, f"condition '{name}': robot {entry['robot']} is not an "
                                       f"evolution artefact")
-        return Condition(name, str(entry.get("instruction", "")), robot_id(robot.stem), robot)
+        return Condition(name, str(entry.get("instruction", "")), robot_id(robot.stem), robot,
+                         *_learning(path, name, entry))
+    if entry.get("learn") is True:
+        raise ArtefactError(path, f"condition '{name}': learn = true needs a robot (a "
+                                  f"reference robot has no chromosome to learn)")
     partner = str(entry.get("partner", baseline_id("straight")))
     if partner not in BASELINE_IDS:
         raise ArtefactError(path, f"condition '{name}': partner must be one of "
                                   f"{', '.join(BASELINE_IDS)} (or give a robot)")
     return Condition(name, str(entry.get("instruction", "")), partner)
+
+
+def _learning(path: Path, name: str, entry: dict) -> tuple[bool, int]:
+    """A condition's ``learn`` (true: its robot learns from each participant's games; false:
+    a frozen control) and ``probe_every``."""
+    learn, probe = entry.get("learn", False), entry.get("probe_every", 0)
+    if not isinstance(learn, bool):
+        raise ArtefactError(path, f"condition '{name}': learn must be true or false")
+    if not isinstance(probe, int) or isinstance(probe, bool) or probe < 0:
+        raise ArtefactError(path, f"condition '{name}': probe_every must be a whole number "
+                                  f"of at least 0")
+    if probe and not learn:
+        raise ArtefactError(path, f"condition '{name}': probe_every needs learn = true")
+    return learn, probe
 
 
 # ------------------------------------------------------------------ the record

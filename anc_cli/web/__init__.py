@@ -13,6 +13,7 @@ the Starlette app (routes, the websocket, the token and Origin checks); ``server
 uvicorn and supervises its worker processes.
 
 May import: the leaves, :mod:`anc_cli.sim`, :mod:`anc_cli.brain`, :mod:`anc_cli.evolve`,
-:mod:`anc_cli.store`, :mod:`anc_cli.view` and :mod:`anc_cli.stages`. starlette and uvicorn are
-imported here and nowhere else.
+:mod:`anc_cli.store`, :mod:`anc_cli.view`, :mod:`anc_cli.stages` and :mod:`anc_cli.learn` (the
+lineages of ``--learn``, which ``learning`` hands games and asks for robots). starlette and
+uvicorn are imported here and nowhere else.
 """

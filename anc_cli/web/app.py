@@ -16,9 +16,11 @@ in one thread call that a cancel (the page gone, the server stopping) waits for 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import itertools
 import json
 import logging
+import math
 import secrets
 import tempfile
 import time
@@ -33,10 +35,12 @@ from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from anc_cli.learn.lineage import Robot
 from anc_cli.stages.record import Ticker
 from anc_cli.store.format import ArtefactError
 from anc_cli.store.study import Condition
 from anc_cli.web import runtime
+from anc_cli.web.learning import hand_game, learning_news, learning_partner
 from anc_cli.web.partners import Partner
 from anc_cli.web.protocol import BadMessage, RateLimit, parse
 from anc_cli.web.recordings import describe, listing, recording
@@ -195,6 +199,9 @@ class Connection:
         self.progress = None if settings.study is None else \
             Progress(settings.study, settings.out_dir, self.player)
         self.playing: tuple[Condition, int] | None = None  # (a study's) condition and game
+        self.robot: Robot | None = None  # (--learn) the lineage's robot of the game
+        self.waited_s = 0.0  # (--learn) the countdown's seconds spent choosing it
+        self.ended_at: float | None = None  # when the last game's outcome was sent
 
     async def run(self) -> None:
         await self.send({"type": "hello", "player": self.player, **_offered(self.settings)})
@@ -262,11 +269,46 @@ class Connection:
             self._drop()
             await self.send({"type": "error", "message": "no such partner"})
             return
+        partner = await self._learning(partner)
         self.session = await asyncio.to_thread(
             PlaySession, partner, settings.seconds, settings.out_dir, self.player, instruction)
         self.link = GameLink(self.ping_ids)
         self.game = asyncio.create_task(self._play(self.session, self.link))
         self.game.add_done_callback(self._ended)
+
+    async def _countdown(self, seconds: float) -> None:
+        """The countdown's messages, one a whole second left, for ``seconds`` s in all."""
+        while seconds > 0:
+            await self.send({"type": "countdown", "seconds": math.ceil(seconds)})
+            step = seconds - (math.ceil(seconds) - 1)  # (to the next whole second)
+            await asyncio.sleep(step)
+            seconds -= step
+
+    async def _learning(self, partner: Partner) -> Partner:
+        """With --learn (or a learning condition), the lineage's robot in ``partner``'s place
+        (a probe game: the frozen start robot). The countdown's first seconds are given to
+        a running job's first checkpoint (``waited_s``: the rest of it follows), so the
+        next game goes on from the games just played without a longer wait."""
+        self.robot, self.waited_s, learner = None, 0.0, self.settings.learner
+        condition = None if self.playing is None else self.playing[0]
+        if learner is None or (condition is not None and not condition.learn):
+            return partner
+        began, countdown = time.monotonic(), self.settings.countdown_s
+        if countdown:
+            await self.send({"type": "countdown", "seconds": countdown})
+        partner, self.robot = await asyncio.to_thread(learning_partner, learner,
+                                                      self._lineage_name(), partner,
+                                                      max(0.0, countdown - 1.0))
+        self.waited_s = min(float(countdown), time.monotonic() - began)
+        if condition is not None and condition.probe_every and self.robot is not None and \
+                (self.playing[1] + 1) % condition.probe_every == 0:
+            partner, self.robot = self.settings.study_partners[condition.name], \
+                dataclasses.replace(self.robot, version=0, learnt_from=[])
+        return partner
+
+    def _lineage_name(self) -> str:
+        condition = None if self.playing is None else self.playing[0]
+        return self.player if condition is None else f"{self.player}-{condition.name}"
 
     def _partner(self, partner_id: str | None) -> Partner | None:
         if self.settings.fixed is not None:
@@ -299,10 +341,9 @@ class Connection:
         finished = False
         try:
             await self.send({"type": "world", **session.world_info(),
-                             "partner": session.record.partner.describe()})
-            for left in range(self.settings.countdown_s, 0, -1):
-                await self.send({"type": "countdown", "seconds": left})
-                await asyncio.sleep(1.0)
+                             "partner": session.record.partner.describe(),
+                             "robot": None if self.robot is None else self.robot.label()})
+            await self._countdown(self.settings.countdown_s - self.waited_s)
             ticker = Ticker(loop.time(), session.cfg.control_dt)
             next_ping = loop.time()
             while not session.over:
@@ -310,6 +351,8 @@ class Connection:
                 if wait > 0:
                     await asyncio.sleep(wait)
                 ticker.tick(loop.time())
+                if session.world.tick == 0 and self.ended_at is not None:
+                    session.record.wait_s = round(time.monotonic() - self.ended_at, 3)
                 session.step()
                 await self.send(session.frame())
                 if loop.time() >= next_ping:
@@ -322,6 +365,10 @@ class Connection:
         await self.send({"type": "over", "outcome": session.played(True, ticker)["outcome"],
                          "saved": saved.name if saved else None, "ticks": ticker.ticks,
                          "late_ticks": ticker.late, "tick_interval_ms": ticker.interval_ms()})
+        self.ended_at = time.monotonic()
+        if self.robot is not None:
+            await self.send(await asyncio.to_thread(learning_news, self.settings.learner,
+                                                    self._lineage_name(), self.robot))
         if self.progress is not None:
             await self.send(self.progress.describe_next())
 
@@ -333,3 +380,6 @@ class Connection:
         if self.progress is not None and self.playing is not None:
             condition, game = self.playing
             self.progress.saved(condition, game, path, session.played(finished, ticker))
+        if self.robot is not None:
+            hand_game(self.settings.learner, self._lineage_name(), session, path, self.robot,
+                      finished)

@@ -17,15 +17,31 @@ import socket
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from anc_cli.atomic import unwritable
+from anc_cli.evolve.driver import NO_TLS, TlsFiles
+from anc_cli.learn.learner import Learner
 from anc_cli.sim.baselines import BASELINES
 from anc_cli.store.study import open_record, read_study
 from anc_cli.web.app import make_app
 from anc_cli.web.partners import Partner, baseline_partner, partners_in, robot_partner
 from anc_cli.web.runtime import participant_secret, study_partners
 from anc_cli.web.settings import ServeSettings, settings_from_file, settings_to_json
+
+
+@dataclass(frozen=True)
+class LearnOptions:
+    """``anc serve --learn``'s: local workers (or a scheduler, with its TLS files), the
+    games a job learns from, its budget (None: the live preset's) and the server's seed."""
+
+    workers: int = 2
+    scheduler: str | None = None
+    tls: TlsFiles = NO_TLS
+    window: int = 4
+    evaluations: int | None = None
+    seed: int = 0
 
 
 class ServeError(ValueError):
@@ -112,8 +128,27 @@ def url_of(sock: socket.socket, host: str, token: str | None) -> str:
     return f"http://{where}:{port}/" + (f"?token={token}" if token else "")
 
 
+def learner_for(options: LearnOptions, out_dir: Path, seconds: float) -> Learner:
+    """The lineages of ``out_dir`` and their jobs' cluster (ClusterError, one line, when
+    the scheduler cannot be reached); a job runs about a game of ``seconds`` long."""
+    from anc_cli.evolve.jobs import JobCluster
+
+    cluster = JobCluster(options.workers, options.scheduler, options.tls,
+                         modules=("anc_cli.stages.learning",))
+    return Learner(cluster, out_dir, options.seed, options.window, options.evaluations,
+                   seconds=seconds)
+
+
+def learns(settings: ServeSettings, learning: LearnOptions | None) -> bool:
+    """Whether the server keeps lineages: a study's if one of its conditions learns, else
+    whether --learn was given (``learning``)."""
+    if settings.study is not None:
+        return any(condition.learn for condition in settings.study.conditions)
+    return learning is not None
+
+
 def serve(settings: ServeSettings, sock: socket.socket, ready: Callable[[str], None],
-          host: str, workers: int = 1) -> None:
+          host: str, workers: int = 1, learning: LearnOptions | None = None) -> None:
     """Serve until SIGINT or SIGTERM (uvicorn's graceful stop: a game under way is saved,
     marked unfinished), then raise the signal again for the caller's handler; ``ready(url)``
     once listening. With ``workers`` > 1, that many processes accept the connections (a game
@@ -124,6 +159,11 @@ def serve(settings: ServeSettings, sock: socket.socket, ready: Callable[[str], N
     options = {"log_level": "warning", "ws": "websockets-sansio", "lifespan": "off",
                "access_log": False}
     settings.runtime_dir = Path(tempfile.mkdtemp(prefix="anc-serve-"))  # (mode 0700)
+    if learns(settings, learning):  # the cluster first: a scheduler that cannot be reached
+        # stops the start
+        settings.learner = learner_for(learning or LearnOptions(), settings.out_dir,
+                                       settings.seconds)
+        workers = 1
     ready(url_of(sock, host, settings.token))
     try:
         if workers <= 1:
@@ -132,6 +172,8 @@ def serve(settings: ServeSettings, sock: socket.socket, ready: Callable[[str], N
             _supervised(settings, options, sock, workers)
     finally:
         shutil.rmtree(settings.runtime_dir, ignore_errors=True)
+        if settings.learner is not None:
+            settings.learner.close()
 
 
 def write_settings(settings: ServeSettings) -> Path:

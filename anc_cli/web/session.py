@@ -46,6 +46,7 @@ class GameRecord:
     instruction: str
     round_trips_ms: list[float] = field(default_factory=list)
     dropped_messages: int = 0
+    wait_s: float | None = None  # from the page's last game's end to this one's first frame
 
 
 class PlaySession:
@@ -146,7 +147,7 @@ class PlaySession:
             "ticks_played": self.world.tick,
             "late_ticks": None if ticker is None else ticker.late,
             "tick_interval_ms": None if ticker is None else ticker.interval_ms(),
-            "dropped_messages": record.dropped_messages,
+            "dropped_messages": record.dropped_messages, "wait_s": record.wait_s,
         }
 
 

@@ -11,6 +11,7 @@ import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from anc_cli.learn.learner import Learner
 from anc_cli.store.study import Study, read_study
 from anc_cli.web.partners import Partner, baseline_partner, robot_partner
 from anc_cli.web.session import COUNTDOWN_S
@@ -37,6 +38,7 @@ class ServeSettings:
     max_games: int = 20  # pages playing at once (a page beyond is told the server is full)
     runtime_dir: Path | None = None  # the locks shared by the server's processes
     games_saved: list[Path] = field(default_factory=list)  # (this process's, for the tests)
+    learner: Learner | None = None  # --learn: the lineages and their jobs (one process only)
 
 
 def _partner_fields(partner: Partner | None) -> list | None:

@@ -46,12 +46,13 @@ function setState(state, text) {
 function receive(message) {
   switch (message.type) {
     case "hello": return hello(message);
-    case "world": world = message; frames = []; return;
+    case "world": world = message; frames = []; return robotLabel(message.robot);
     case "countdown": return countdown(message.seconds);
     case "frame": frames.push(message); return showFrame(message, true);
     case "ping": return send({ type: "pong", id: message.id });
     case "over": return over(message);
     case "next": return next(message);
+    case "learning": return learning(message);
     case "done": return done(message);
     case "error": return setState(statusBox.dataset.state, message.message);
     case "full":
@@ -217,3 +218,61 @@ timeline.addEventListener("input", () => {
 });
 
 connect();
+
+// ---------------------------------------------------------------- learning (anc serve --learn)
+const learningBox = document.getElementById("learning");
+const curve = document.getElementById("curve");
+
+function robotLabel(label) {
+  if (!label) return;
+  learningBox.classList.remove("hidden");
+  document.getElementById("robot-label").textContent = `You play beside ${label}.`;
+}
+
+function learning(message) {
+  learningBox.classList.remove("hidden");
+  document.getElementById("learning-state").textContent = message.learning
+    ? "The robot is learning from your games now; your next game is beside the best it has found."
+    : "";
+  drawCurve(message.games);
+}
+
+function drawCurve(games) {
+  // one point a game: x its number, y the ball's top height (m); filled when won; a step
+  // line underneath for the robot version it was played beside
+  const c = curve.getContext("2d");
+  const w = curve.width, h = curve.height, left = 34, bottom = 24, top = 8;
+  c.clearRect(0, 0, w, h);
+  c.font = "11px system-ui, sans-serif";
+  c.fillStyle = "#59636e";
+  c.fillText("top height", 2, top + 4);
+  c.fillText("game", w - 30, h - 4);
+  if (!games.length) return;
+  const most = Math.max(0.5, ...games.map((g) => g.top_height_m));
+  const n = Math.max(games.length, 5);
+  const x = (k) => left + (k - 0.5) * (w - left - 8) / n;
+  const y = (v) => top + (1 - v / most) * (h - top - bottom);
+  c.strokeStyle = "#d8d4cc";
+  c.beginPath(); c.moveTo(left, y(0)); c.lineTo(w - 8, y(0)); c.stroke();
+  c.fillStyle = "#59636e";
+  c.fillText("0", left - 12, y(0) + 4);
+  c.fillText(most.toFixed(2), 2, y(most) + 10);
+  games.forEach((g) => {
+    c.fillText(String(g.game), x(g.game) - 3, h - 10);
+    c.fillStyle = "#8a5a2b";
+    c.fillText(`r${g.robot}`, x(g.game) - 6, y(g.top_height_m) - 7);
+    c.fillStyle = "#59636e";
+  });
+  c.strokeStyle = "#8a5a2b";
+  c.beginPath();
+  games.forEach((g, k) => (k ? c.lineTo : c.moveTo).call(c, x(g.game), y(g.top_height_m)));
+  c.stroke();
+  games.forEach((g) => {
+    c.beginPath();
+    c.arc(x(g.game), y(g.top_height_m), 4.5, 0, 2 * Math.PI);
+    c.fillStyle = g.outcome === "won" ? "#1a7f37" : "#fff";
+    c.fill();
+    c.strokeStyle = g.outcome === "won" ? "#1a7f37" : "#cf222e";
+    c.stroke();
+  });
+}
