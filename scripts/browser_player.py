@@ -64,6 +64,8 @@ class Page:
 
         self.driver, self.keys, self.by = driver, Keys, By
         self.chain = ActionChains
+        self.ratings = np.random.default_rng(0)  # (main seeds it from --seed)
+        self.answers: list[int] = []  # every rating given, in order
         driver.get(url)
         self.status = driver.find_element(By.ID, "status")
 
@@ -111,6 +113,8 @@ class Page:
         while not (self.state() in ("idle", "over") and button.is_enabled()):
             if self.state() == "done":
                 raise StopIteration("the study is complete")
+            if self.state() == "questions":
+                self.answer()
             if time.monotonic() > deadline:
                 raise TimeoutError(f"the page stayed '{self.state()}'")
             time.sleep(0.02)
@@ -121,6 +125,29 @@ class Page:
         button.click()
         self.wait_for("playing", timeout_s=15.0)
 
+    def answer(self) -> None:
+        """Rate each of a study's questions (as the player's ``ratings`` draws) and send."""
+        sets = self.driver.find_elements(self.by.CSS_SELECTOR, "#question-items fieldset")
+        for k, fieldset in enumerate(sets):
+            rating = int(self.ratings.integers(1, 8))
+            fieldset.find_element(self.by.CSS_SELECTOR,
+                                  f"input[name='q{k}'][value='{rating}']").click()
+            self.answers.append(rating)
+        self.driver.find_element(self.by.ID, "answer").click()
+        deadline = time.monotonic() + 15.0
+        while self.state() == "questions":
+            if time.monotonic() > deadline:
+                raise TimeoutError("the page kept asking its questions")
+            time.sleep(0.02)
+
+    def last_questions(self) -> None:
+        """After a study's last game: its condition's questions, if the page asks them."""
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline and self.state() not in ("done", "questions"):
+            time.sleep(0.05)
+        if self.state() == "questions":
+            self.answer()
+
     def hold(self, key: str, seconds: float) -> None:
         """Press ``key`` (an arrow's name: LEFT, UP) and let it go ``seconds`` later."""
         name = getattr(self.keys, f"ARROW_{key}")
@@ -130,7 +157,8 @@ class Page:
         self.chain(self.driver).send_keys(" ").perform()
 
     def result(self) -> dict[str, str]:
-        self.wait_for("over", "done", timeout_s=120.0)  # (done: a study's last game)
+        self.wait_for("over", "done", "questions", timeout_s=120.0)  # (done: a study's last
+        # game; questions: a condition's last, when it asks some)
         return {"outcome": self.status.get_attribute("data-outcome"),
                 "saved": self.status.get_attribute("data-saved")}
 
@@ -178,6 +206,7 @@ def main(argv: list[str] | None = None) -> None:
     rng = np.random.default_rng(args.seed)
     with browser() as driver:
         page = Page(driver, args.url)
+        page.ratings = np.random.default_rng([args.seed, 1])
         for k in range(args.games):
             if k and args.reload_every and k % args.reload_every == 0:
                 page.reload()
@@ -186,6 +215,9 @@ def main(argv: list[str] | None = None) -> None:
             except StopIteration:  # (a study's participant has played every game)
                 break
             print(json.dumps({**game, "participant": page.participant()}), flush=True)
+        page.last_questions()
+        if page.answers:
+            print(json.dumps({"answers": page.answers}), flush=True)
         if args.screenshot is not None:
             time.sleep(1.0)  # (the learning message follows the outcome)
             driver.save_screenshot(str(args.screenshot))

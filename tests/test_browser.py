@@ -44,7 +44,7 @@ def browser_games(url: str, *options: str) -> list[dict]:
     done = subprocess.run([sys.executable, str(PLAYER), url, *options], capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    return [json.loads(line) for line in done.stdout.splitlines()]
+    return [json.loads(line) for line in done.stdout.splitlines()]  # (games, then answers)
 
 
 def replayed_outcome(runner, game: Path, partner: str) -> str | None:
@@ -133,6 +133,7 @@ name = "passive"
 instruction = "Stay mostly passive: let the robot do the work."
 robot = "{robot}"
 learn = true
+questions = ["How helpful was the robot?", "How much did the robot learn from you?"]
 """
 
 
@@ -142,6 +143,7 @@ def test_a_learning_study_in_the_browser_renews_the_robot_between_games(tmp_path
     the games so far, and the record keeps each game beside the robot it was played
     with (a small budget: the machinery, not the learning)."""
     from anc_cli.learn.lineage import Lineage
+    from anc_cli.store.study import status
     from tests.test_serve_trust import lifting_robot
 
     robot = lifting_robot(tmp_path / "artefacts")
@@ -162,7 +164,7 @@ def test_a_learning_study_in_the_browser_renews_the_robot_between_games(tmp_path
     finally:
         process.send_signal(signal.SIGTERM)
         process.wait(timeout=60)
-    assert len(played) == 3
+    played, (answers,) = played[:3], played[3:]  # (three games, then the ratings)
     labels = [game["robot"] for game in played]
     assert labels[0] == "You play beside robot 0, the one you started beside.", labels
     assert "learnt from your game" in labels[2], labels
@@ -171,3 +173,9 @@ def test_a_learning_study_in_the_browser_renews_the_robot_between_games(tmp_path
     assert [game.number for game in lineage.games] == [1, 2, 3]
     assert lineage.games[2].robot >= 1 and all(g.finished for g in lineage.games)
     assert (tmp_path / "page.png").stat().st_size > 10_000
+    record = status(games)  # the questions, asked after the last game
+    asked = record["answers"]["passive"]
+    assert [item["question"] for item in asked] == ["How helpful was the robot?",
+                                                    "How much did the robot learn from you?"]
+    assert [item["mean"] for item in asked] == answers["answers"]
+    assert record["by_participant"][0]["answers"] == {"passive": answers["answers"]}

@@ -31,7 +31,7 @@ from tests.test_evolve import one_error_line
 from tests.test_serve_trust import ORIGIN, lifting_robot, passive_keys
 
 BUDGET = 4  # mutants a job (a (1+4) generation: the machinery, not the learning)
-KILLED_BUDGET = 8  # the killed job's: two generations, killed after the first one's checkpoint
+KILLED_BUDGET = 8  # the killed job's mutants: killed after its first checkpoint
 
 
 @pytest.fixture(scope="module")

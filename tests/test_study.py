@@ -125,6 +125,8 @@ def test_participants_play_every_condition_in_a_counterbalanced_order(runner, st
     (STUDY.replace("games_per_condition = 2", "games_per_condition = 0"),
      "games_per_condition must be a number of at least 1"),
     ("[study\nname = 1", "is not a TOML study file"),
+    (STUDY.replace('name = "busy"', 'name = "busy"\nquestions = "How helpful?"'),
+     "condition 'busy': questions must be a list of at most 8 texts"),
 ])
 def test_a_bad_study_file_is_one_line_before_the_server_starts(runner, tmp_path, text, said):
     path = tmp_path / "bad.toml"
@@ -152,3 +154,42 @@ def test_a_study_takes_a_robot_and_a_record_holds_one_study(runner, study_file, 
     assert "records another study file" in line
     assert "holds no study record" in one_error_line(
         runner.invoke(app, ["study", "status", str(tmp_path)]))
+
+
+def test_a_condition_ends_with_its_questions_rated_before_the_next_game(runner, tmp_path):
+    """A condition's questions come after its last game: the page is asked them, a start
+    before they are answered is asked them again, ratings off the scale or of the wrong
+    count are refused, and the record keeps the answers (anc study status, anc report)."""
+    source = tmp_path / "study.toml"
+    source.write_text(STUDY.replace('name = "busy"', 'name = "busy"\nquestions = '
+                                    '["How helpful was the robot?", "How much did it learn?"]'))
+    folder = tmp_path / "record"
+    settings = prepare(folder, None, None, None, "127.0.0.1", 20.0, "", source)
+    settings.countdown_s = 0
+    with TestClient(make_app(settings)) as client, \
+            client.websocket_connect("/ws", headers=ORIGIN) as ws:
+        ws.receive_json()  # hello
+        asked = []
+        for _ in range(4):  # the four games; busy is first (participant 0's order)
+            ws.send_text(json.dumps({"type": "start"}))
+            while (message := ws.receive_json())["type"] not in ("next", "done", "questions"):
+                pass
+            if message["type"] == "questions":
+                asked.append(message)
+                ws.send_text(json.dumps({"type": "start"}))  # not yet: asked again
+                assert ws.receive_json()["type"] == "questions"
+                for bad in ([4], [0, 9], [4, 5, 6]):
+                    ws.send_text(json.dumps({"type": "answers", "ratings": bad}))
+                ws.send_text(json.dumps({"type": "answers", "ratings": [6, 3]}))
+                while (after := ws.receive_json())["type"] == "error":
+                    pass
+                assert after["type"] == "next" and after["instruction"] == "Stay mostly passive."
+    assert len(asked) == 1 and asked[0]["condition"] == "busy" and asked[0]["scale"] == [1, 7]
+    assert asked[0]["items"] == ["How helpful was the robot?", "How much did it learn?"]
+    status = json.loads(runner.invoke(app, ["study", "status", str(folder), "--json"]).stdout)
+    assert status["games"] == 4
+    assert [(a["question"], a["n"], a["mean"]) for a in status["answers"]["busy"]] == \
+        [("How helpful was the robot?", 1, 6), ("How much did it learn?", 1, 3)]
+    assert status["by_participant"][0]["answers"] == {"busy": [6, 3]}
+    runner.invoke(app, ["report", str(folder), "--out", str(tmp_path / "report")])
+    assert "## Questions" in (tmp_path / "report" / "report.md").read_text()

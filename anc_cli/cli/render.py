@@ -325,3 +325,36 @@ def render_study(record: dict[str, Any]) -> None:
         people.add_row(str(participant["number"]), participant["id"],
                        " → ".join(participant["order"]), games or "-")
     stdout.print(people)
+    if record.get("learning"):
+        render_learning(record["learning"])
+    if record.get("answers"):
+        asked = Table(title="questions (rated 1-7)", title_justify="left")
+        for column in ("condition", "question", "answers", "mean", "median"):
+            asked.add_column(column, overflow="fold")
+        for condition, items in sorted(record["answers"].items()):
+            for item in items:
+                asked.add_row(condition, item["question"], str(item["n"]),
+                              f"{item['mean']:.2f}", f"{item['median']:g}")
+        stdout.print(asked)
+
+
+def render_learning(learning: dict[str, Any]) -> None:
+    """A study's learning curves: by condition, then each participant's games."""
+    table = Table(title="learning, by condition (competence: 4 of 5 games won in a row)",
+                  title_justify="left")
+    for column in ("condition", "robot", "participants", "competent", "games before it",
+                   "won by game", "wait p50/p95 s", "mutants a game"):
+        table.add_column(column)
+    for name, s in sorted(learning["by_condition"].items()):
+        waits = s["wait_s"]
+        table.add_row(name, "learning" if s["learns"] else "frozen", str(s["participants"]),
+                      str(s["competent"]), "-" if s["games_to_competence_median"] is None
+                      else f"{s['games_to_competence_median']:g}",
+                      " ".join(f"{w:.1f}" for w in s["won_by_game"] if w is not None),
+                      "-" if waits is None else f"{waits['p50']:.1f}/{waits['p95']:.1f}",
+                      "-" if s["evaluations_per_game"] is None
+                      else f"{s['evaluations_per_game']:g}")
+    stdout.print(table)
+    for test in learning["tests"]:
+        stdout.print(f"{' vs '.join(test['conditions'])}: {test['measure']}, {test['test']} "
+                     f"p = {test['p_value']:.3g}, A12 = {test['a12']:.2f}")

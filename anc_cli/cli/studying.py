@@ -22,11 +22,15 @@ def status(
     as_json: JsonOption = False,
 ) -> None:
     """Say what a study's record holds: participants, sessions, and the games and their
-    outcomes by condition and by participant."""
+    outcomes by condition and by participant; the learning curves (each game's outcome, the
+    ball's top height, the robot's wave amount and version), games to competence, the
+    waits between games and the test between conditions."""
     from anc_cli.cli.render import render_study
+    from anc_cli.report.learning import learning_curves
     from anc_cli.store.study import status as study_status
 
     record = study_status(folder)
+    record["learning"] = learning_curves(folder, record)
     if as_json:
         report_result(record, True, False)
     else:

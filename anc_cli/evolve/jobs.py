@@ -24,7 +24,9 @@ from anc_cli.evolve.cluster import connect
 from anc_cli.evolve.driver import NO_TLS, TlsFiles
 
 JOB_RETRIES = 3  # a job whose worker died is run again, up to this many times
-LEARN_NICENESS = 10  # how much lower than the games the learning workers run (os.nice)
+LEARN_NICENESS = 19  # the learning workers' CPU priority below the games (os.nice): the
+# lowest, so that the games keep their 60 Hz beside busy workers (at 10, 8 games beside 2 busy
+# workers had a tick interval p99 of 25.7 ms: bench/learn.py --at-once 8)
 
 
 class JobWorker(WorkerPlugin):

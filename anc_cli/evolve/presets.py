@@ -42,9 +42,12 @@ PARTNERS = {"touch_gene": True, "latch_weight": 1.0, "ball_weight": 0.0, "touch_
             "until_unbeatable": True, "children": 4}
 
 # a live learning job of anc serve --learn (docs/playing.md, "Learning while they play"): the
-# partner robots' controller and search, at a budget one job spends between and during a
-# person's 20-s games on one worker; its start is the lineage's last robot (--start)
-LIVE = {"evaluations": 80, **CLIMBER, **PARTNERS, "restart_unwon": 0}
+# partner robots' controller and search from the lineage's last robot (--start), as a (1+1)
+# climber, so that a job's first checkpoint (the next game's robot) comes after one mutant,
+# within the next game's countdown (with four a generation it came after the countdown for
+# 9 games of 10: bench/learn.py), no restarts, and a budget of about what one worker
+# evaluates during a person's 20-s game (the job also stops on the game's clock)
+LIVE = {"evaluations": 80, **CLIMBER, **PARTNERS, "restart_unwon": 0, "children": 1}
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,7 @@ if TYPE_CHECKING:  # (Dask is imported where a cluster is made: anc_cli.web.serv
 
 LOG = logging.getLogger("anc.serve")
 WINDOW = 4  # the games a job learns from: the participant's last finished ones
+ACTIVE_GAMES = 3  # a participant whose last game ended within this many game lengths plays on
 
 
 @dataclass
@@ -57,6 +58,8 @@ class Learner:
         self._lineages: dict[str, Lineage] = {}
         self._running: dict[str, Running] = {}
         self._tried: set[tuple[str, int]] = set()  # (participant, job) submitted: never twice
+        self._last_seen: dict[str, float] = {}  # each participant's last game start or end
+        # (monotonic s): who plays now
         self.failures = 0  # jobs that failed (each a line in the log)
         self._closing = False
 
@@ -70,6 +73,7 @@ class Learner:
         countdown: a game goes on from the games just played)."""
         self._first_checkpoint(participant, wait_s)
         with self._lock:
+            self._last_seen[participant] = time.monotonic()
             lineage = self._lineage(participant, start, sha256)
             newest = self._newest_job(lineage)
             if newest is not None:
@@ -86,6 +90,7 @@ class Learner:
                 return  # (not a learning participant's game)
             lineage.games.append(game)
             lineage.save()
+            self._last_seen[participant] = time.monotonic()
             self._submit_if_idle(lineage)
 
     def _first_checkpoint(self, participant: str, wait_s: float) -> None:
@@ -183,11 +188,24 @@ class Learner:
         learn = LearnJob(games=tuple(Path(g.path) for g in games), parent=self._parent(lineage),
                          weights_dir=nets_folder(start), out=lineage.job_path(job),
                          seed=learning_seed(self.seed, _number(participant), job),
-                         generation=job, evaluations=self.evaluations, seconds=self.seconds)
+                         generation=job, evaluations=self.evaluations,
+                         seconds=self._job_seconds())
         future = self.cluster.submit(run_job, learn,
                                      key=f"learn-{participant}-{job}-{uuid.uuid4().hex[:8]}")
         self._running[participant] = Running(job, [g.number for g in games], future)
         future.add_done_callback(lambda done: self._ended(participant, done))
+
+    def _job_seconds(self) -> float | None:
+        """A job's clock: a game's length, shared fairly when more participants play than
+        the cluster has workers: each active one (whose last game began or ended within
+        three game lengths) gets a job a game, ``seconds * workers / active``."""
+        if self.seconds is None:
+            return None
+        now = time.monotonic()
+        active = sum(now - seen <= ACTIVE_GAMES * self.seconds
+                     for seen in self._last_seen.values())
+        workers = max(1, self.cluster.workers)
+        return self.seconds * min(1.0, workers / max(1, active))
 
     def _ended(self, participant: str, done: Future) -> None:
         with self._lock:

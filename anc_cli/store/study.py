@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import json
 import sqlite3
+import statistics
 import tomllib
 from collections.abc import Iterator
 from contextlib import closing, contextmanager
@@ -47,7 +48,10 @@ from anc_cli.store.format import ArtefactError, read_header
 
 DATABASE = "study.sqlite"
 STUDY_KEYS = {"name", "intro", "games_per_condition", "seconds", "held_out_every"}
-CONDITION_KEYS = {"name", "instruction", "partner", "robot", "learn", "probe_every"}
+CONDITION_KEYS = {"name", "instruction", "partner", "robot", "learn", "probe_every",
+                  "questions"}
+SCALE = (1, 7)  # a question's ratings: 1 to 7, as HRI questionnaires ask them
+MAX_QUESTIONS, MAX_QUESTION_CHARS = 8, 200
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,7 @@ class Condition:
     robot: Path | None = None
     learn: bool = False  # the robot learns from each participant's games (anc serve's --learn)
     probe_every: int = 0  # every k-th game of it beside the frozen start robot (0: none)
+    questions: tuple[str, ...] = ()  # rated 1-7 after the condition's last game
 
 
 @dataclass(frozen=True)
@@ -141,7 +146,7 @@ def _condition(path: Path, k: int, entry: Any) -> Condition:
             raise ArtefactError(path, f"condition '{name}': robot {entry['robot']} is not an "
                                       f"evolution artefact")
         return Condition(name, str(entry.get("instruction", "")), robot_id(robot.stem), robot,
-                         *_learning(path, name, entry))
+                         *_learning(path, name, entry), _questions(path, name, entry))
     if entry.get("learn") is True:
         raise ArtefactError(path, f"condition '{name}': learn = true needs a robot (a "
                                   f"reference robot has no chromosome to learn)")
@@ -149,7 +154,19 @@ def _condition(path: Path, k: int, entry: Any) -> Condition:
     if partner not in BASELINE_IDS:
         raise ArtefactError(path, f"condition '{name}': partner must be one of "
                                   f"{', '.join(BASELINE_IDS)} (or give a robot)")
-    return Condition(name, str(entry.get("instruction", "")), partner)
+    return Condition(name, str(entry.get("instruction", "")), partner,
+                     questions=_questions(path, name, entry))
+
+
+def _questions(path: Path, name: str, entry: dict) -> tuple[str, ...]:
+    """A condition's questions (each rated 1-7 after its last game)."""
+    questions = entry.get("questions", [])
+    if not (isinstance(questions, list) and len(questions) <= MAX_QUESTIONS and
+            all(isinstance(q, str) and 0 < len(q.strip()) <= MAX_QUESTION_CHARS
+                for q in questions)):
+        raise ArtefactError(path, f"condition '{name}': questions must be a list of at most "
+                                  f"{MAX_QUESTIONS} texts of 1-{MAX_QUESTION_CHARS} characters")
+    return tuple(q.strip() for q in questions)
 
 
 def _learning(path: Path, name: str, entry: dict) -> tuple[bool, int]:
@@ -167,8 +184,9 @@ def _learning(path: Path, name: str, entry: dict) -> tuple[bool, int]:
 
 
 # ------------------------------------------------------------------ the record
-VERSION = 1  # the record's schema (``pragma user_version``; a record made before it: 0,
-# read as 1, whose tables it has)
+VERSION = 2  # the record's schema (``pragma user_version``): 2 adds the answers to a
+# condition's questions; a record of 1 (or of 0, made before the version was kept) is read
+# as it is and gains the table when a server opens it again
 SCHEMA = """
 create table if not exists meta (key text primary key, value text not null);
 create table if not exists participants (
@@ -182,6 +200,10 @@ create table if not exists games (
     session integer references sessions(id), condition text not null,
     game integer not null, file text not null, outcome text, finished integer not null,
     partner text not null, ticks integer not null, created_utc text not null);
+create table if not exists answers (
+    participant text not null references participants(id), condition text not null,
+    item integer not null, question text not null, rating integer not null,
+    created_utc text not null, primary key (participant, condition, item));
 """
 
 
@@ -265,6 +287,49 @@ def add_game(folder: Path, participant: str, session: int, condition: str, game:
                           _now()))
 
 
+def add_answers(folder: Path, participant: str, condition: Condition,
+                ratings: list[int]) -> None:
+    """``participant``'s ratings of ``condition``'s questions, one each (ValueError for a
+    wrong count or a rating off the scale; answered once: a second answer is ignored)."""
+    low, high = SCALE
+    if len(ratings) != len(condition.questions) or \
+            not all(isinstance(r, int) and low <= r <= high for r in ratings):
+        raise ValueError(f"{len(condition.questions)} ratings of {low}-{high} expected")
+    with record(folder) as db:
+        db.executemany("insert or ignore into answers values (?, ?, ?, ?, ?, ?)",
+                       [(participant, condition.name, k, question, rating, _now())
+                        for k, (question, rating) in enumerate(zip(condition.questions,
+                                                                   ratings, strict=True))])
+
+
+def answered(folder: Path, participant: str, condition: str) -> bool:
+    """Whether ``participant`` has rated ``condition``'s questions."""
+    with record(folder) as db:
+        return db.execute("select count(*) from answers where participant = ? and "
+                          "condition = ?", (participant, condition)).fetchone()[0] > 0
+
+
+def _answers(db: sqlite3.Connection) -> list[tuple]:
+    """Every answer (participant, condition, item, question, rating); none in a record of
+    schema 1, which has no answers table."""
+    if db.execute("select count(*) from sqlite_master where name = 'answers'").fetchone()[0]:
+        return db.execute("select participant, condition, item, question, rating from "
+                          "answers order by participant, condition, item").fetchall()
+    return []
+
+
+def _answers_by_condition(answers: list[tuple]) -> dict[str, list[dict[str, Any]]]:
+    """Each condition's questions: the question, how many rated it, their mean and median."""
+    by: dict[str, dict[int, tuple[str, list[int]]]] = {}
+    for _, condition, item, question, rating in answers:
+        by.setdefault(condition, {}).setdefault(item, (question, []))[1].append(rating)
+    return {condition: [{"item": item, "question": question, "n": len(ratings),
+                         "mean": round(statistics.mean(ratings), 3),
+                         "median": float(statistics.median(ratings))}
+                        for item, (question, ratings) in sorted(items.items())]
+            for condition, items in sorted(by.items())}
+
+
 def held_out_every_of(folder: Path) -> int:
     """The ``held_out_every`` of the study ``folder``'s record was made for (its file's text
     is kept in the record)."""
@@ -289,6 +354,7 @@ def status(folder: Path) -> dict[str, Any]:
             games = db.execute("select participant, condition, game, file, outcome, finished "
                                "from games order by id").fetchall()
             sessions = db.execute("select count(*) from sessions").fetchone()[0]
+            answers = _answers(db)
     except sqlite3.DatabaseError as err:
         raise ArtefactError(path, f"cannot be read as a study record ({err})") from None
     by_condition: dict[str, dict[str, int]] = {}
@@ -300,10 +366,15 @@ def status(folder: Path) -> dict[str, Any]:
         tally[outcome or "undecided"] += 1
     return {"folder": str(folder), "participants": len(participants), "sessions": sessions,
             "games": len(games), "conditions": by_condition,
+            "answers": _answers_by_condition(answers),
             "by_participant": [{"id": pid, "number": number, "order": json.loads(order),
                                 "games": [{"condition": c, "game": g, "file": f,
                                            "outcome": o, "finished": bool(done)}
-                                          for p, c, g, f, o, done in games if p == pid]}
+                                          for p, c, g, f, o, done in games if p == pid],
+                                "answers": {c: [r for p, c2, _, _, r in answers
+                                                if p == pid and c2 == c]
+                                            for c in sorted({a[1] for a in answers
+                                                             if a[0] == pid})}}
                                for pid, number, order in participants]}
 
 

@@ -46,7 +46,7 @@ from anc_cli.web.protocol import BadMessage, RateLimit, parse
 from anc_cli.web.recordings import describe, listing, recording
 from anc_cli.web.session import GameLink, PlaySession, save_game
 from anc_cli.web.settings import ServeSettings
-from anc_cli.web.studying import Progress
+from anc_cli.web.studying import Progress, study_done
 
 STATIC = Path(__file__).parent / "static"
 COOKIE = "anc_token"
@@ -65,7 +65,8 @@ def make_app(settings: ServeSettings) -> Starlette:
         if settings.token is not None:  # the page's later requests carry it as a cookie
             response.set_cookie(COOKIE, settings.token, httponly=True, samesite="strict")
         known = runtime.participant_of(request.cookies.get(PARTICIPANT_COOKIE), settings.secret)
-        if known is None or await asyncio.to_thread(_study_done, settings, known):
+        if known is None or await asyncio.to_thread(study_done, settings.study,
+                                                    settings.out_dir, known):
             # a new participant (a browser session's cookie: it goes when the browser closes)
             response.set_cookie(PARTICIPANT_COOKIE,
                                 runtime.signed(runtime.new_participant(), settings.secret),
@@ -131,14 +132,6 @@ async def _refuse(websocket: WebSocket, kind: str, message: str) -> None:
         await websocket.close(code=1013 if kind == "full" else 1008)
     except (WebSocketDisconnect, RuntimeError):
         pass  # (it went first)
-
-
-def _study_done(settings: ServeSettings, participant: str) -> bool:
-    """A study's participant who has played every game (their next visit is someone new)."""
-    if settings.study is None:
-        return False
-    progress = Progress(settings.study, settings.out_dir, participant)
-    return progress.resume() and progress.next_game() is None
 
 
 def _offered(settings: ServeSettings) -> dict[str, Any]:
@@ -240,6 +233,8 @@ class Connection:
             session.hold(message["held"])
         elif session is not None and kind == "release":
             session.release()
+        elif kind == "answers":
+            await self._answers(message["ratings"])
         elif session is not None and kind == "pong" and self.link is not None:
             trip = self.link.pong(message["id"], time.monotonic())
             if trip is not None:
@@ -257,6 +252,9 @@ class Connection:
         settings, instruction = self.settings, self.settings.instruction
         if self.progress is not None:  # a study: its next condition fixes partner and words
             await asyncio.to_thread(self.progress.register)
+            if self.progress.pending() is not None:  # (its questions come first)
+                await self.send(self.progress.describe_next())
+                return
             self.playing = self.progress.next_game()
             if self.playing is None:
                 await self.send(self.progress.describe_next())
@@ -284,6 +282,19 @@ class Connection:
             await asyncio.sleep(step)
             seconds -= step
 
+    async def _answers(self, ratings: list[int]) -> None:
+        """A study's participant rates the questions of the condition they played through."""
+        if self.progress is None or (self.game is not None and not self.game.done()):
+            self._drop()
+            return
+        try:
+            await asyncio.to_thread(self.progress.answer, ratings)
+        except ValueError as err:
+            self._drop()
+            await self.send({"type": "error", "message": str(err)})
+            return
+        await self.send(self.progress.describe_next())
+
     async def _learning(self, partner: Partner) -> Partner:
         """With --learn (or a learning condition), the lineage's robot in ``partner``'s place
         (a probe game: the frozen start robot). The countdown's first seconds are given to
@@ -298,7 +309,7 @@ class Connection:
             await self.send({"type": "countdown", "seconds": countdown})
         partner, self.robot = await asyncio.to_thread(learning_partner, learner,
                                                       self._lineage_name(), partner,
-                                                      max(0.0, countdown - 1.0))
+                                                      max(0.0, countdown - 0.5))
         self.waited_s = min(float(countdown), time.monotonic() - began)
         if condition is not None and condition.probe_every and self.robot is not None and \
                 (self.playing[1] + 1) % condition.probe_every == 0:

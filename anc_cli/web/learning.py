@@ -35,13 +35,12 @@ def hand_game(learner: Learner, participant: str, session: PlaySession, path: Pa
               robot: Robot, finished: bool) -> None:
     """Give ``learner`` the game saved at ``path`` (played beside ``robot``)."""
     lineage = learner.lineage(participant)
-    result = session.game.episode.result()
+    result, figures = session.game.episode.result(), session.figures()
     number = 1 + (0 if lineage is None else len(lineage.games))
     learner.game_played(participant, Game(
         number=number, path=str(path), robot=robot.version, outcome=result.outcome,
-        top_height_m=round(float(result.max_height), 4),
-        wave_activity=round(float(result.wave_activity), 4), finished=finished,
-        wait_s=session.record.wait_s))
+        top_height_m=figures["top_height_m"], wave_activity=figures["wave_activity"],
+        finished=finished, wait_s=session.record.wait_s))
 
 
 def learning_news(learner: Learner, participant: str, robot: Robot | None) -> dict[str, Any]:

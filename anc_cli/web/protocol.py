@@ -7,7 +7,9 @@ fields that type takes and no others:
   those the server listed; a fixed partner needs none);
 - ``{"type": "keys", "held": [KEY, ...]}``: the keys held now, of ``left right up down``;
 - ``{"type": "release"}``: let the ball go;
-- ``{"type": "pong", "id": N}``: the answer to the server's ping ``N`` (the round trip).
+- ``{"type": "pong", "id": N}``: the answer to the server's ping ``N`` (the round trip);
+- ``{"type": "answers", "ratings": [R, ...]}``: a study participant's ratings (whole numbers
+  1-7) of the questions of the condition they played through.
 
 A message that breaks a rule raises :class:`BadMessage`; the server drops it and counts it,
 and a page that sends more than :class:`RateLimit` allows has the excess dropped too. Nothing a
@@ -22,7 +24,9 @@ from typing import Any
 
 MAX_BYTES = 512
 KEYS = ("left", "right", "up", "down")
-FIELDS = {"start": {"partner"}, "keys": {"held"}, "release": set(), "pong": {"id"}}
+FIELDS = {"start": {"partner"}, "keys": {"held"}, "release": set(), "pong": {"id"},
+          "answers": {"ratings"}}
+MAX_RATINGS, RATING_RANGE = 8, (1, 7)
 MAX_ID_CHARS = 120
 
 
@@ -62,6 +66,12 @@ def _check_fields(kind: str, message: dict[str, Any]) -> None:
         if not (isinstance(held, list) and len(held) <= len(KEYS)
                 and all(isinstance(key, str) and key in KEYS for key in held)):
             raise BadMessage(f"keys: held must list some of {', '.join(KEYS)}")
+    elif kind == "answers":
+        ratings, (low, high) = message["ratings"], RATING_RANGE
+        if not (isinstance(ratings, list) and 0 < len(ratings) <= MAX_RATINGS
+                and all(isinstance(r, int) and not isinstance(r, bool) and low <= r <= high
+                        for r in ratings)):
+            raise BadMessage(f"answers: ratings must list whole numbers {low}-{high}")
     elif kind == "pong":
         if not (isinstance(message["id"], int) and not isinstance(message["id"], bool)
                 and 0 <= message["id"] < 1 << 31):

@@ -148,7 +148,15 @@ class PlaySession:
             "late_ticks": None if ticker is None else ticker.late,
             "tick_interval_ms": None if ticker is None else ticker.interval_ms(),
             "dropped_messages": record.dropped_messages, "wait_s": record.wait_s,
+            **self.figures(),
         }
+
+    def figures(self) -> dict[str, float]:
+        """The game's ball top height (m, from the release on: before it the ball is held
+        where it was dropped) and the robot's wave amount (mean |u - 0.5| from the release)."""
+        result = self.game.episode.result()
+        return {"top_height_m": round(float(result.max_height), 4),
+                "wave_activity": round(float(result.wave_activity), 4)}
 
 
 async def save_game(session: PlaySession, finished: bool, ticker: Ticker | None,

@@ -25,6 +25,7 @@ class Progress:
     order: list[str] = field(default_factory=list)
     session: int | None = None
     played: int = 0  # games saved so far
+    answered: set[str] = field(default_factory=set)  # conditions whose questions are rated
 
     def resume(self) -> bool:
         """A participant the record knows: their number, order and games played so far
@@ -33,6 +34,8 @@ class Progress:
         if found is None:
             return False
         self.number, self.order, self.played = found
+        self.answered = {c for c in self.order if record.answered(self.folder,
+                                                                  self.participant, c)}
         return True
 
     def register(self) -> None:
@@ -51,8 +54,33 @@ class Progress:
             return None
         return self.study.condition(self.order[self.played // per]), self.played % per + 1
 
+    def pending(self) -> Condition | None:
+        """The condition just played through whose questions are not yet rated (they come
+        before the next game)."""
+        per = self.study.games_per_condition
+        if self.played == 0 or self.played % per:
+            return None
+        condition = self.study.condition(self.order[self.played // per - 1])
+        return condition if condition.questions and condition.name not in self.answered \
+            else None
+
+    def answer(self, ratings: list[int]) -> None:
+        """Rate the pending condition's questions (ValueError: none pending, or ratings that
+        do not fit them)."""
+        condition = self.pending()
+        if condition is None:
+            raise ValueError("no questions are waiting")
+        record.add_answers(self.folder, self.participant, condition, ratings)
+        self.answered.add(condition.name)
+
     def describe_next(self) -> dict[str, Any]:
-        """The page's words for the next game (or the study's end)."""
+        """The page's words for what comes next: the questions of the condition just played
+        through, the next game, or the study's end."""
+        asking = self.pending()
+        if asking is not None:
+            low, high = record.SCALE
+            return {"type": "questions", "condition": asking.name,
+                    "items": list(asking.questions), "scale": [low, high]}
         coming = self.next_game()
         if coming is None:
             return {"type": "done", "games": self.played}
@@ -71,3 +99,12 @@ class Progress:
     def close(self) -> None:
         if self.session is not None:
             record.end_session(self.folder, self.session)
+
+
+def study_done(study: Study | None, folder: Path, participant: str) -> bool:
+    """A study's participant who has played every game and answered every question (their
+    next visit is someone new)."""
+    if study is None:
+        return False
+    progress = Progress(study, folder, participant)
+    return progress.resume() and progress.next_game() is None and progress.pending() is None

@@ -53,6 +53,7 @@ function receive(message) {
     case "over": return over(message);
     case "next": return next(message);
     case "learning": return learning(message);
+    case "questions": return questions(message);
     case "done": return done(message);
     case "error": return setState(statusBox.dataset.state, message.message);
     case "full":
@@ -276,3 +277,43 @@ function drawCurve(games) {
     c.stroke();
   });
 }
+
+// ---------------------------------------------------------------- a study's questions
+const questionForm = document.getElementById("questions");
+const questionItems = document.getElementById("question-items");
+
+function questions(message) {
+  // each item rated on the scale (1-7); the next game waits for the answers
+  startButton.disabled = true;
+  questionItems.innerHTML = "";
+  const [low, high] = message.scale;
+  message.items.forEach((text, k) => {
+    const set = document.createElement("fieldset");
+    const legend = document.createElement("legend");
+    legend.textContent = text;
+    set.appendChild(legend);
+    for (let r = low; r <= high; r += 1) {
+      const label = document.createElement("label");
+      const input = document.createElement("input");
+      input.type = "radio"; input.name = `q${k}`; input.value = String(r); input.required = true;
+      label.appendChild(input);
+      label.appendChild(document.createTextNode(` ${r}`));
+      set.appendChild(label);
+    }
+    questionItems.appendChild(set);
+  });
+  questionForm.classList.remove("hidden");
+  setState("questions", "A few questions before you go on.");
+}
+
+questionForm.addEventListener("submit", (event) => {
+  event.preventDefault();
+  const sets = questionItems.querySelectorAll("fieldset");
+  const ratings = Array.from(sets, (set, k) => {
+    const chosen = set.querySelector(`input[name="q${k}"]:checked`);
+    return chosen ? Number(chosen.value) : null;
+  });
+  if (ratings.includes(null)) return;
+  questionForm.classList.add("hidden");
+  send({ type: "answers", ratings });
+});
