@@ -34,6 +34,9 @@ if TYPE_CHECKING:  # (Dask is imported where a cluster is made: anc_cli.web.serv
 LOG = logging.getLogger("anc.serve")
 WINDOW = 4  # the games a job learns from: the participant's last finished ones
 ACTIVE_GAMES = 3  # a participant whose last game ended within this many game lengths plays on
+JOB_SHARE = 0.75  # a job's clock, in game lengths: it ends (its start-up and last mutant
+# included) before the game played beside it does, so the next job learns from that game
+# (with a clock of one game length the robot lagged a game behind: bench/learn.py, 2026-12-25)
 
 
 @dataclass
@@ -198,14 +201,14 @@ class Learner:
     def _job_seconds(self) -> float | None:
         """A job's clock: a game's length, shared fairly when more participants play than
         the cluster has workers: each active one (whose last game began or ended within
-        three game lengths) gets a job a game, ``seconds * workers / active``."""
+        three game lengths) gets a job a game, ``JOB_SHARE * seconds * workers / active``."""
         if self.seconds is None:
             return None
         now = time.monotonic()
         active = sum(now - seen <= ACTIVE_GAMES * self.seconds
                      for seen in self._last_seen.values())
         workers = max(1, self.cluster.workers)
-        return self.seconds * min(1.0, workers / max(1, active))
+        return JOB_SHARE * self.seconds * min(1.0, workers / max(1, active))
 
     def _ended(self, participant: str, done: Future) -> None:
         with self._lock:
