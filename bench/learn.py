@@ -1,7 +1,7 @@
 """``anc serve --learn`` with scripted players: does the robot learn from the person beside it?
 
     python bench/learn.py [--start artefacts/evolved-high-partners.h5] [--habits low]
-                          [--players 5] [--games 10] [--seconds 20] [--at-once 1]
+                          [--players 2] [--games 4] [--seconds 20] [--at-once 1]
                           [--no-learn] [--learn-workers 2] [--evaluations N] [--quick]
 
 Starts ``anc serve --controller START --learn`` in its own process (127.0.0.1, a free port, a
@@ -175,8 +175,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--start", type=Path, default=ROOT / "artefacts" /
                         "evolved-high-partners.h5")
     parser.add_argument("--habits", choices=sorted(BOTS), default="low")
-    parser.add_argument("--players", type=int, default=5)
-    parser.add_argument("--games", type=int, default=10)
+    # (make bench's run, about 3 min: docs/playing.md gives the long runs' options)
+    parser.add_argument("--players", type=int, default=2)
+    parser.add_argument("--games", type=int, default=4)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--at-once", type=int, default=1)
     parser.add_argument("--no-learn", action="store_true")
