@@ -68,8 +68,10 @@ def keys_of(action) -> list[str]:
         (["up"] if action.bend > 0 else ["down"] if action.bend < 0 else [])
 
 
-async def one_game(ws, bot_name: str, seed: int, cfg: WorldConfig) -> dict:
-    """One game on ``ws`` by a bot of ``seed``'s habits; the server's over and learning."""
+async def one_game(ws, bot_name: str, seed: int, cfg: WorldConfig, learn: bool) -> dict:
+    """One game on ``ws`` by a bot of ``seed``'s habits; the server's over, and with
+    ``learn`` its learning message after it (without --learn the server sends none: the game
+    ends at over)."""
     bot = BOTS[bot_name](cfg, bot_stream(seed))
     await ws.send(json.dumps({"type": "start"}))
     release_tick, last, robot, over = None, None, None, None
@@ -94,11 +96,13 @@ async def one_game(ws, bot_name: str, seed: int, cfg: WorldConfig) -> dict:
             await ws.send(json.dumps({"type": "pong", "id": message["id"]}))
         elif kind == "over":
             over = message
+            if not learn:
+                return {"over": over, "learning": None, "robot": robot}
         elif kind == "learning":
             return {"over": over, "learning": message, "robot": robot}
         elif kind == "error":
             raise RuntimeError(message["message"])
-    return {"over": over, "learning": None, "robot": robot}
+    raise RuntimeError("the connection closed before the game's end")
 
 
 async def one_player(url: str, origin: str, bot: str, seed: int, games: int,
@@ -110,35 +114,8 @@ async def one_player(url: str, origin: str, bot: str, seed: int, games: int,
         hello = json.loads(await ws.recv())
         assert hello["type"] == "hello", hello
         for _ in range(games):
-            # without --learn the server sends no learning message: the game ends at over
-            game = await one_game(ws, bot, seed, cfg) if learn else \
-                await _until_over(ws, bot, seed, cfg)
-            played.append(game)
+            played.append(await one_game(ws, bot, seed, cfg, learn))
     return hello["player"], played
-
-
-async def _until_over(ws, bot_name, seed, cfg) -> dict:
-    bot = BOTS[bot_name](cfg, bot_stream(seed))
-    await ws.send(json.dumps({"type": "start"}))
-    release_tick, last = None, None
-    async for text in ws:
-        message = json.loads(text)
-        if message["type"] == "frame":
-            if message["released"] and release_tick is None:
-                release_tick = message["tick"]
-            world = FrameWorld(message["t"], message["tick"], message["released"],
-                               release_tick, Foot(message["squeeze_cm"] / 100))
-            action, release = bot.act(world)
-            if keys_of(action) != last:
-                last = keys_of(action)
-                await ws.send(json.dumps({"type": "keys", "held": last}))
-            if release:
-                await ws.send(json.dumps({"type": "release"}))
-        elif message["type"] == "ping":
-            await ws.send(json.dumps({"type": "pong", "id": message["id"]}))
-        elif message["type"] == "over":
-            return {"over": message, "learning": None, "robot": None}
-    raise RuntimeError("the connection closed before the game's end")
 
 
 def quick_start(folder: Path) -> Path:

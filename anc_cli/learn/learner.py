@@ -42,7 +42,6 @@ JOB_SHARE = 0.75  # a job's clock, in game lengths: it ends (its start-up and la
 @dataclass
 class Running:
     job: int  # its number: the count of finished games it learns from
-    learnt_from: list[int]  # those games' numbers
     future: Future
 
 
@@ -63,7 +62,6 @@ class Learner:
         self._tried: set[tuple[str, int]] = set()  # (participant, job) submitted: never twice
         self._last_seen: dict[str, float] = {}  # each participant's last game start or end
         # (monotonic s): who plays now
-        self.failures = 0  # jobs that failed (each a line in the log)
         self._closing = False
 
     # ----------------------------------------------------------------- the server's calls
@@ -157,15 +155,13 @@ class Learner:
     def _newest_job(self, lineage: Lineage) -> tuple[int, list[int]] | None:
         """The newest job of the lineage that has an artefact (the running one once it has
         checkpointed, else the last one on disk, from before a restart too) with the games
-        it learns from: the robot to take. None when none is newer than the robot met last."""
-        running = self._running.get(lineage.participant)
-        if running is not None and lineage.job_path(running.job).is_file():
-            return running.job, running.learnt_from
-        jobs = sorted(int(p.stem.split("-")[1]) for p in lineage.folder.glob("job-*.h5"))
-        if not jobs or jobs[-1] <= (lineage.current.job or 0):
+        it learns from: the robot to take. None when none is as new as the robot met last
+        (the same job's newer checkpoint is taken: :meth:`Lineage.take` skips an unchanged
+        one)."""
+        jobs = lineage.jobs()
+        if not jobs or jobs[-1] < (lineage.current.job or 0):
             return None
-        job = jobs[-1]
-        return job, self._learnt_from(lineage, job)
+        return jobs[-1], self._learnt_from(lineage, jobs[-1])
 
     def _learnt_from(self, lineage: Lineage, job: int) -> list[int]:
         """The game numbers job ``job`` learns from: the last ``window`` of the first ``job``
@@ -175,7 +171,7 @@ class Learner:
     def _parent(self, lineage: Lineage) -> Path:
         """Where a new job starts: the newest job's artefact (it carries on that search's
         best), else the robot the lineage started at."""
-        jobs = sorted(int(p.stem.split("-")[1]) for p in lineage.folder.glob("job-*.h5"))
+        jobs = lineage.jobs()
         return lineage.job_path(jobs[-1]) if jobs else lineage.robot_path(lineage.robots[0])
 
     def _submit_if_idle(self, lineage: Lineage) -> None:
@@ -195,7 +191,7 @@ class Learner:
                          seconds=self._job_seconds())
         future = self.cluster.submit(run_job, learn,
                                      key=f"learn-{participant}-{job}-{uuid.uuid4().hex[:8]}")
-        self._running[participant] = Running(job, [g.number for g in games], future)
+        self._running[participant] = Running(job, future)
         future.add_done_callback(lambda done: self._ended(participant, done))
 
     def _job_seconds(self) -> float | None:
@@ -217,7 +213,6 @@ class Learner:
             if self._closing:
                 return  # (the server stops: the job's last checkpoint is kept)
             if error is not None:
-                self.failures += 1
                 LOG.error("anc serve: a learning job of %s failed: %s: %s (they play on "
                           "beside their last robot)", participant, type(error).__name__,
                           str(error).splitlines()[0] if str(error) else "")

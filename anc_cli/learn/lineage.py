@@ -95,6 +95,10 @@ class Lineage:
     def job_path(self, job: int) -> Path:
         return self.folder / f"job-{job}.h5"
 
+    def jobs(self) -> list[int]:
+        """The numbers of the jobs whose artefacts are on disk, in order."""
+        return sorted(int(path.stem.split("-")[1]) for path in self.folder.glob("job-*.h5"))
+
     def finished_games(self) -> list[Game]:
         return [game for game in self.games if game.finished]
 

@@ -3,7 +3,7 @@
 A job is exactly the run ``anc evolve --preset live --start PARENT --trace GAME ... --seed S
 --weights-dir W --evaluations E --out OUT`` makes, E being the mutants it had evaluated (a job
 also stops on a clock, about a game's length; the run stopped at E mutants is the same run
-to the bit: :func:`learn_request` builds the request, :func:`reproduce_command` spells it).
+to the bit: :func:`learn_request` builds the request).
 The job writes its artefact at every checkpoint, so a server
 can take the best robot found so far while the job runs on (anytime), and a job run again
 (its worker died) resumes from its last checkpoint to the same bits.
@@ -19,7 +19,6 @@ from typing import Any
 from anc_cli.evolve.presets import PRESETS
 from anc_cli.stages.evolve import EvolveRequest, evolve_experiment
 from anc_cli.store.evolution import read_evolution
-from anc_cli.store.format import InputRef
 from anc_cli.store.inputs import locate
 
 LIVE_PRESET = "live"
@@ -72,12 +71,3 @@ def nets_folder(parent: Path) -> Path:
     if len(folders) != 1:
         raise ValueError(f"{parent}: its nets are not in one folder")
     return folders.pop()
-
-
-def reproduce_command(inputs: list[InputRef], seed: int, evaluations: int, out: str) -> str:
-    """The ``anc evolve`` command that makes a job's robot again, from its inputs."""
-    traces = " ".join(f"--trace {ref.path}" for ref in inputs if ref.kind == "trace")
-    start = next(ref.path for ref in inputs if ref.kind == "evolution")
-    weights = next(Path(ref.path).parent for ref in inputs if ref.kind == "weights")
-    return (f"anc evolve {traces} --start {start} --weights-dir {weights} --seed {seed} "
-            f"--preset {LIVE_PRESET} --evaluations {evaluations} --out {out}")
