@@ -269,6 +269,7 @@ def physics_inside_once(p: Problem, genes: np.ndarray) -> float:
     off)."""
     world = World(p.trace.world, p.trace.ball_start)
     watch = Stopwatch()
+    world._steps = None  # each step through _step (the C loop makes the same calls)
     world._step = watch.wrap("steps", world._step)
     result = run_episode(world, TracePlayer(p.trace), make_controller(p, genes, 0),
                          p.trace.ticks)

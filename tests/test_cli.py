@@ -42,7 +42,8 @@ def test_version(runner):
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
     # (built by make install, with a compiler)
-    assert result.output.strip() == f"anc {__version__} (n-flop substeps in C, products in C)"
+    assert result.output.strip() == (f"anc {__version__} "
+                                     "(in C: n-flops, nets, sensors, physics calls, products)")
 
 
 @pytest.mark.parametrize("kind", ["weights", "trace", "evolution", "trajectory"])

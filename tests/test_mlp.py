@@ -92,3 +92,38 @@ def test_training_learns_xor_and_is_reproducible():
     assert np.array_equal(runs[0].loss, runs[1].loss)
     assert np.all(np.abs(forward(runs[0].net, x) - target) < 0.1)
     assert runs[0].loss[-1] < runs[0].loss[0]
+
+
+def test_the_c_forward_pass_gives_numpys_bits():
+    """The forward pass in C (``_mlp.c``) against numpy's calls, compared with == on 3,000
+    random nets of 1 to 4 layers and up to 600 units (more than its stack holds), one input
+    and batches, inputs from calm to so large that exp overflows."""
+    from anc_cli.brain import mlp
+
+    assert mlp.KERNEL == "C"  # built here by make install
+    draw = np.random.default_rng(7)
+    for case in range(3000):
+        sizes = [int(draw.integers(1, 40)) for _ in range(int(draw.integers(2, 6)))]
+        if case % 500 == 0:
+            sizes[1] = 600
+        net = mlp.init_mlp(sizes, draw)
+        for bias in net.biases:
+            bias[:] = draw.normal(0.0, 3.0, bias.shape)
+        shape = sizes[0] if case % 2 else (int(draw.integers(1, 5)), sizes[0])
+        x = draw.normal(0.0, float(draw.choice([1.0, 10.0, 1000.0])), shape)
+        got, numpy_s = mlp.forward(net, x), mlp.forward_python(net, x)
+        assert got.shape == numpy_s.shape and got.tobytes() == numpy_s.tobytes(), case
+
+
+def test_a_forward_pass_of_an_input_c_cannot_take_is_numpys():
+    """Inputs the C pass does not take (not contiguous, not float64) go through numpy's
+    calls, which give the same numbers or say what is wrong."""
+    from anc_cli.brain import mlp
+
+    net = mlp.init_mlp([4, 3, 2], np.random.default_rng(0))
+    batch = np.random.default_rng(1).normal(size=(3, 8))[:, ::2]  # not contiguous
+    assert mlp.forward(net, batch).tobytes() == mlp.forward_python(net, batch).tobytes()
+    ints = [1, 2, 3, 4]
+    assert mlp.forward(net, ints).tobytes() == mlp.forward_python(net, ints).tobytes()
+    with pytest.raises(ValueError):
+        mlp.forward(net, np.ones(5))

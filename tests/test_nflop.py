@@ -118,12 +118,13 @@ def test_outside_neurons_drive_through_input_weights():
 
 @pytest.fixture(params=["C", "Python"])
 def kernel(request, monkeypatch):
-    """Each test of the running n-flop's tick runs with its substeps in C (the build's) and
-    in Python (a build without a C compiler)."""
+    """Each test of the running n-flop's tick runs with its tick in C (the build's) and in
+    Python (a build without a C compiler)."""
     from anc_cli.brain import nflop
 
     if request.param == "Python":
         monkeypatch.setattr(nflop, "_compiled_substeps", None)
+        monkeypatch.setattr(nflop, "_compiled_tick", None)
     return request.param
 
 
@@ -153,6 +154,39 @@ def test_the_c_substeps_give_the_python_loops_bits():
         loop = nflop._python_substeps(values, excitations, kicks, rate, minus_gain)
         assert nflop._compiled_substeps(values, excitations, kicks, rate, minus_gain) == loop, \
             case
+
+
+def test_the_c_tick_gives_the_python_ticks_bits():
+    """One driven tick in C (the drive, the excitations and the substeps) against the Python
+    calls it replaces, compared with == on 5,000 random cases: 1 to 20 inputs into 2 to 9
+    neurons, weights from calm to overflowing."""
+    from anc_cli.brain import nflop
+
+    draw = np.random.default_rng(6)
+    for case in range(5000):
+        n, m, substeps = int(draw.choice([2, 3, 5, 9])), int(draw.integers(1, 21)), 10
+        cfg = NFlopConfig(n=n, substeps=substeps)
+        values, k = draw.random(n).tolist(), float(draw.choice([cfg.k_top, cfg.k_low]))
+        inputs = draw.normal(0.0, 1.0, m)
+        weights = draw.normal(0.0, 10 ** draw.uniform(-2, 2.5), (m, n))
+        kicks = draw.normal(0.0, cfg.kick_scale, n * substeps).tolist()
+        drive = nflop.matmul(inputs, weights).tolist()
+        loop = nflop.advance_scalar(cfg, values, k, drive, kicks)
+        rate, minus_gain = 1.0 / (cfg.tau * cfg.substeps), -cfg.gain
+        assert nflop._compiled_tick(values, k, inputs, weights, kicks, rate, minus_gain) == loop, \
+            case
+
+
+def test_the_c_tick_refuses_mismatched_inputs():
+    from anc_cli.brain import nflop
+
+    with pytest.raises(ValueError, match="weights"):
+        nflop._compiled_tick([0.5] * 3, 3.0, np.ones(2), np.ones((3, 3)), [0.0] * 3, 0.1, -10.0)
+    with pytest.raises(ValueError, match="kicks"):
+        nflop._compiled_tick([0.5] * 3, 3.0, np.ones(2), np.ones((2, 3)), [0.0] * 4, 0.1, -10.0)
+    with pytest.raises(ValueError, match="float64"):
+        nflop._compiled_tick([0.5] * 3, 3.0, np.ones(2, dtype=np.float32), np.ones((2, 3)),
+                             [0.0] * 3, 0.1, -10.0)
 
 
 def test_the_c_substeps_refuse_mismatched_inputs():

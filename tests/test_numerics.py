@@ -112,3 +112,32 @@ def test_a_net_pretrained_without_numpys_cpu_specific_loops_is_the_same_net(pret
     here, there = read_artefact(folder / "presence.h5"), read_artefact(tmp_path / "presence.h5")
     assert sorted(here.datasets) == sorted(there.datasets)
     assert all(np.array_equal(here[name], there[name]) for name in here.datasets)
+
+
+def test_an_evaluation_without_the_c_kernels_is_the_same_evaluation(monkeypatch):
+    """Every loop with a C twin (the n-flops' tick, the nets, the sensors, a tick's chipmunk
+    calls, the products) is optional: the shipped low trace's evaluation of the golden
+    initial chromosome with all of them taken away (a build without a C compiler) gives the
+    same score and the same game, to the bit."""
+    from pathlib import Path
+
+    from anc_cli.brain import mlp, nflop
+    from anc_cli.config import ControllerConfig
+    from anc_cli.evolve.fitness import evaluate
+    from anc_cli.sim import bodies, sensors
+    from anc_cli.stages.evolve import initial_of, load_problem
+
+    root = Path(__file__).parent.parent
+    problem = load_problem((root / "traces" / "low.h5",), root / "tests" / "golden",
+                           ControllerConfig(), seed=0)[0]
+    genes = initial_of(problem)
+    compiled = evaluate(problem, genes, 3)
+    for module, names in ((nflop, ("_compiled_substeps", "_compiled_tick")),
+                          (mlp, ("_compiled_forward",)), (sensors, ("_compiled_readings",)),
+                          (bodies, ("_compiled_steps", "_compiled_poses")),
+                          (numerics, ("_compiled_matmul",))):
+        for name in names:
+            assert getattr(module, name) is not None  # built here by make install
+            monkeypatch.setattr(module, name, None)
+    python = evaluate(problem, genes, 3)
+    assert python == compiled and python.ticks > 100

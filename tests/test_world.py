@@ -248,3 +248,50 @@ def test_commands_in_range_skip_the_clip_and_give_its_targets():
         clipped = np.clip(np.nan_to_num(u, nan=0.5), 0.0, 1.0)
         assert (alpha * (2.0 * unit_commands(u) - 1.0)).tobytes() == \
             (alpha * (2.0 * clipped - 1.0)).tobytes(), case
+
+
+def test_the_c_readings_give_numpys_bits():
+    """The touch readings in C (``_sensors.c``) against numpy's calls, compared with ==:
+    3,000 random postures (angles up to hundreds of radians) and balls, either facing, a NaN
+    pose among them (NaN stays NaN through the clip, as numpy's keeps it)."""
+    from anc_cli.sim import sensors
+
+    assert sensors.KERNEL == "C"  # built here by make install
+    draw = np.random.default_rng(9)
+    for case in range(3000):
+        offsets = sensors.local_offsets(CFG, (+1, -1)[case % 2])
+        poses = np.column_stack([draw.normal(0.0, 0.1, 16), draw.uniform(0.0, 1.6, 16),
+                                 draw.normal(0.0, float(draw.choice([0.3, 3.0, 300.0])), 16)])
+        if case % 100 == 0:
+            poses[3, 2] = np.nan
+        ball = np.array([draw.normal(0.1, 0.1), draw.uniform(0.0, 1.6)])
+        got = sensors.readings_of(poses, offsets, ball, CFG.ball_radius, CFG.sensor_range)
+        numpy_s = sensors.readings_python(poses, offsets, ball, CFG.ball_radius,
+                                          CFG.sensor_range)
+        assert got.tobytes() == numpy_s.tobytes(), case
+
+
+def test_a_game_stepped_in_c_is_the_python_loops_game():
+    """A tick's steps and pushes in one C call (``_physics.c``), and the poses read by it,
+    against the Python loop of chipmunk calls and pymunk's batch read: two worlds given the
+    same random commands and keys for 8 s (the ball released, the wall moving and bending)
+    stay the same to the bit, every body, every tick."""
+    from anc_cli.sim import bodies
+
+    assert bodies.KERNEL == "C"  # built here by make install
+    worlds, draw = (World(CFG), World(CFG)), np.random.default_rng(10)
+    worlds[1]._steps = None  # the Python loop
+    for tick in range(round(8.0 / CFG.control_dt)):
+        if tick == 30:
+            for world in worlds:
+                world.release()
+        commands = draw.random(16) if tick % 7 else straight()
+        action = HumanAction(move=int(draw.integers(-1, 2)), bend=int(draw.integers(-1, 2)))
+        for world in worlds:
+            world.step(commands, action)
+        c_loop, python_loop = worlds
+        assert c_loop._reader.poses().tobytes() == python_loop._reader.batched().tobytes()
+        assert c_loop._reader.poses().tobytes() == python_loop._reader.poses().tobytes()
+        assert c_loop.foot.velocity_x() == python_loop.foot.velocity_x()
+        assert c_loop.outcome == python_loop.outcome
+    assert c_loop.foot.velocity_x() != 0.0 and c_loop.ball_height() != CFG.release_height

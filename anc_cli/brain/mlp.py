@@ -22,6 +22,12 @@ from scipy.special import expit, log_expit
 from anc_cli.brain import lbfgs
 from anc_cli.numerics import log, matmul
 
+try:  # built by setup.py where a C compiler was found (optional: the same bits without it)
+    from anc_cli.brain._mlp import forward_into as _compiled_forward
+except ImportError:  # pragma: no cover - a build without one: numpy's calls, the same bits
+    _compiled_forward = None
+KERNEL = "Python" if _compiled_forward is None else "C"  # where forward passes run
+
 
 @dataclass
 class MLP:
@@ -79,7 +85,24 @@ def init_mlp(sizes: Sequence[int], rng: np.random.Generator) -> MLP:
 
 def forward(net: MLP, x: np.ndarray) -> np.ndarray:
     """The net's output for input ``x``, shape (inputs,) or (samples, inputs): the last of
-    :func:`activations`, by the same operations, keeping no layer."""
+    :func:`activations`, by the same operations, keeping no layer. In C where the package was
+    built with a compiler (``anc_cli/brain/_mlp.c``: the same operations in the same order,
+    the same bits; a controller's tick asks for three small nets, and numpy's five calls a
+    layer were most of their cost), else :func:`forward_python`."""
+    x = np.asarray(x, dtype=float)
+    if _compiled_forward is None or x.ndim not in (1, 2):
+        return forward_python(net, x)
+    rows = x.reshape(1, -1) if x.ndim == 1 else x
+    out = np.empty((rows.shape[0], net.weights[-1].shape[1]))
+    try:
+        _compiled_forward(rows, net.weights, net.biases, out)
+    except (ValueError, BufferError, TypeError):  # not contiguous float64, or not chaining:
+        return forward_python(net, x)  # numpy's calls say what is wrong, or do it anyway
+    return out[0] if x.ndim == 1 else out
+
+
+def forward_python(net: MLP, x: np.ndarray) -> np.ndarray:
+    """:func:`forward` by numpy's calls (what ``_mlp.c`` does in C, the same bits)."""
     out = np.asarray(x, dtype=float)
     for w, b in zip(net.weights, net.biases, strict=True):
         out = expit(matmul(out, w) + b)

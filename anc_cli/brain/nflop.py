@@ -44,8 +44,9 @@ from anc_cli.numerics import matmul
 
 try:  # built by setup.py where a C compiler was found
     from anc_cli.brain._nflop import substeps as _compiled_substeps
+    from anc_cli.brain._nflop import tick as _compiled_tick
 except ImportError:  # pragma: no cover - a build without one: the Python loop, the same bits
-    _compiled_substeps = None
+    _compiled_substeps = _compiled_tick = None
 KERNEL = "Python" if _compiled_substeps is None else "C"  # where the n-flops' substeps run
 
 WIN_ABOVE = 0.9  # a settled winner's output is above this ...
@@ -241,8 +242,10 @@ class NFlop:
             raise ValueError(f"input weights must have shape (inputs, {cfg.n}), "
                              f"got {input_weights.shape}")
         self.cfg = cfg
-        self.input_weights = input_weights
+        self.input_weights = (None if input_weights is None
+                              else np.ascontiguousarray(input_weights, dtype=float))
         self.values = [0.5] * cfg.n  # the neuron outputs, as Python floats
+        self._rate, self._minus_gain = 1.0 / (cfg.tau * cfg.substeps), -cfg.gain
         self._k = [cfg.k_at(cycle_tick) for cycle_tick in range(cfg.period)]  # K by cycle tick
         self._checked: NoiseStream | None = None  # the stream whose scale was checked
         self.tick = 0
@@ -273,9 +276,17 @@ class NFlop:
         and latched a new state."""
         cfg = self.cfg
         cycle_tick = self.tick % cfg.period
-        drive = self.drive(inputs).tolist()
-        self.values = advance_scalar(cfg, self.values, self._k[cycle_tick], drive,
-                                     self._kicks(noise))
+        if _compiled_tick is not None and self.input_weights is not None:
+            # the drive, the excitations and the substeps in one C call (the same bits as
+            # the calls below: numpy's per-call cost was most of an n-flop's tick)
+            self.values = _compiled_tick(self.values, self._k[cycle_tick],
+                                         np.ascontiguousarray(inputs, dtype=float),
+                                         self.input_weights, self._kicks(noise), self._rate,
+                                         self._minus_gain)
+        else:
+            drive = self.drive(inputs).tolist()
+            self.values = advance_scalar(cfg, self.values, self._k[cycle_tick], drive,
+                                         self._kicks(noise))
         self.tick += 1
         self.cycle_end = cycle_tick == cfg.period - 1
         if self.cycle_end:

@@ -25,10 +25,11 @@ from typer.core import TyperGroup
 
 from anc_cli import __version__, numerics
 from anc_cli.atomic import InUse, WriteError, unwritable
-from anc_cli.brain import nflop
+from anc_cli.brain import mlp, nflop
 from anc_cli.cli.render import render_summary
 from anc_cli.config import WorldConfig
 from anc_cli.evolve.driver import ClusterError, TlsError
+from anc_cli.sim import bodies, sensors
 from anc_cli.store.format import ArtefactError
 from anc_cli.store.world import WorldError, world_from
 
@@ -160,10 +161,18 @@ def world_of(world: Path | None, settings: list[str] | None) -> WorldConfig:
     return world_from(world, settings or [])
 
 
+def kernels() -> dict[str, str]:
+    """Where each loop with a C twin runs, "C" or "Python" (the same bits either way)."""
+    return {"n-flops": nflop.KERNEL, "nets": mlp.KERNEL, "sensors": sensors.KERNEL,
+            "physics calls": bodies.KERNEL, "products": numerics.KERNEL}
+
+
 def _version(value: bool) -> None:
     if value:
-        typer.echo(f"anc {__version__} (n-flop substeps in {nflop.KERNEL}, products in "
-                   f"{numerics.KERNEL})")
+        places = kernels()
+        said = [f"in {where}: " + ", ".join(name for name in places if places[name] == where)
+                for where in ("C", "Python") if where in places.values()]
+        typer.echo(f"anc {__version__} ({'; '.join(said)})")
         raise typer.Exit(0)
 
 

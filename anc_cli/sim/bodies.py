@@ -15,9 +15,17 @@ from functools import partial
 import numpy as np
 import pymunk
 import pymunk.batch
+from pymunk._chipmunk_cffi import ffi as _ffi
 from pymunk._chipmunk_cffi import lib as _chipmunk
 
 from anc_cli.config import WorldConfig
+
+try:  # built by setup.py where a C compiler was found (optional: the same bits without it)
+    from anc_cli.sim._physics import poses_into as _compiled_poses
+    from anc_cli.sim._physics import steps as _compiled_steps
+except ImportError:  # pragma: no cover - a build without one: the Python loop, the same bits
+    _compiled_steps = _compiled_poses = None
+KERNEL = "Python" if _compiled_steps is None else "C"  # where a tick's chipmunk calls loop
 
 FLOOR, SIDES, ROBOT, WALL, BALL = (1 << k for k in range(5))
 EVERYTHING = 0xFFFFFFFF
@@ -108,6 +116,31 @@ def raw_stepper(space: pymunk.Space) -> Callable[[float], None]:
     by its own step of 0 s, which chipmunk does not advance."""
     space.step(0.0)
     return partial(_STEP, space._space)  # the cpSpace pymunk steps (its owner: cffi)
+
+
+TickStepper = Callable[[int, float, float, float, float], None]
+"""``steps(count, dt, force, damping, base_vx)``: ``count`` physics steps of ``dt`` s, the
+wall's foot pushed before each (:meth:`Foot.push_damped`)."""
+
+
+def tick_stepper(space: pymunk.Space, foot: Foot) -> TickStepper | None:
+    """A control tick's physics steps in one C call (``anc_cli/sim/_physics.c``): the chipmunk
+    calls of ``count`` times ``foot.push_damped(force, damping, base_vx)`` then
+    ``raw_stepper(space)(dt)``, the same calls in the same order (the same bits) without the
+    Python around each; None where the package was built without a C compiler. ``space``
+    must have been stepped once by :func:`raw_stepper` (pymunk's checks), and it and ``foot``
+    must outlive the stepper (the C call holds their addresses, not them)."""
+    if _compiled_steps is None:
+        return None
+    functions = (_ffi.addressof(_chipmunk, name) for name in
+                 ("cpSpaceStep", "cpBodyGetVelocity", "cpBodySetForce"))
+    return partial(_compiled_steps, *map(_address, functions), _address(space._space),
+                   _address(foot.foot._body))
+
+
+def _address(pointer) -> int:
+    """A cffi pointer's address, as an int for the C calls."""
+    return int(_ffi.cast("uintptr_t", pointer))
 
 
 def add_arena(space: pymunk.Space, cfg: WorldConfig) -> None:
@@ -202,11 +235,15 @@ class Foot:
 
 class PoseReader:
     """The centre x, y (m) and angle (rad) of chosen bodies, read from pymunk in one batch call
-    (``pymunk.batch``) instead of three property reads a body: the same doubles."""
+    (``pymunk.batch``, or the C kernel) instead of three property reads a body: the same doubles."""
 
     FIELDS = pymunk.batch.BodyFields.POSITION | pymunk.batch.BodyFields.ANGLE
 
     def __init__(self, space: pymunk.Space, bodies: list[pymunk.Body]) -> None:
+        self._bodies = bodies  # alive as long as the reader: _handles holds their addresses
+        self._handles = np.array([_address(body._body) for body in bodies], dtype=np.uint64)
+        self._reads = (_address(_ffi.addressof(_chipmunk, "cpBodyGetPosition")),
+                       _address(_ffi.addressof(_chipmunk, "cpBodyGetAngle")))
         self.space, self._buffer = space, pymunk.batch.Buffer()
         pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.BODY_ID, self._buffer)
         order = list(memoryview(self._buffer.int_buf()).cast("P"))  # the space's body order
@@ -220,7 +257,17 @@ class PoseReader:
         self._at = rows * self._stride + np.array([x, x + 1, angle])[None, :]
 
     def poses(self) -> np.ndarray:
-        """Shape (len(bodies), 3): x, y, angle of each chosen body, in the order given."""
+        """Shape (len(bodies), 3): x, y, angle of each chosen body, in the order given: each
+        body's two chipmunk reads in one C call (``anc_cli/sim/_physics.c``) where the package
+        was built with a compiler, else :meth:`batched`."""
+        if _compiled_poses is None:
+            return self.batched()
+        out = np.empty((len(self._handles), 3))
+        _compiled_poses(*self._reads, self._handles, out)
+        return out
+
+    def batched(self) -> np.ndarray:
+        """:meth:`poses` by pymunk's batch call (the same doubles)."""
         self._buffer.clear()
         pymunk.batch.get_space_bodies(self.space, self.FIELDS, self._buffer)
         records = np.frombuffer(self._buffer.float_buf(), dtype=float)

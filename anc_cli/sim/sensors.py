@@ -12,6 +12,12 @@ import numpy as np
 from anc_cli.config import WorldConfig
 from anc_cli.numerics import cos, sin
 
+try:  # built by setup.py where a C compiler was found (optional: the same bits without it)
+    from anc_cli.sim._sensors import readings_into as _compiled_readings
+except ImportError:  # pragma: no cover - a build without one: numpy's calls, the same bits
+    _compiled_readings = None
+KERNEL = "Python" if _compiled_readings is None else "C"  # where the readings are worked
+
 FRACTIONS = np.array([1.0 / 6.0, 0.5, 5.0 / 6.0])
 
 
@@ -50,7 +56,21 @@ def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, bal
                 sensor_range: float) -> np.ndarray:
     """Sensor readings in [0, 1], shape (3n,), of segments at ``poses`` (n, 3): 1 in contact, 0
     farther than ``sensor_range``: :func:`sensor_points`' points, the rest worked in place
-    (the same doubles as ``clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1)``)."""
+    (the same doubles as ``clip(1 - (hypot(x - bx, y - by) - r) / range, 0, 1)``). In C
+    where the package was built with a compiler (``anc_cli/sim/_sensors.c``, the same
+    operations in the same order: the same bits; numpy's twenty calls were a tenth of a tick),
+    else :func:`readings_python`."""
+    if _compiled_readings is not None and poses.flags.c_contiguous and poses.dtype == float:
+        out = np.empty(3 * len(poses))
+        _compiled_readings(poses, offsets[:, 1].copy(), float(offsets[0, 0]),
+                           float(ball_xy[0]), float(ball_xy[1]), ball_radius, sensor_range, out)
+        return out
+    return readings_python(poses, offsets, ball_xy, ball_radius, sensor_range)
+
+
+def readings_python(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray,
+                    ball_radius: float, sensor_range: float) -> np.ndarray:
+    """:func:`readings_of` by numpy's calls (what ``_sensors.c`` does in C, the same bits)."""
     points = _points(poses, offsets)
     points -= ball_xy[:, None, None]
     reading = np.hypot(points[0], points[1])

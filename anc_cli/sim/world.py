@@ -29,6 +29,7 @@ from anc_cli.sim.bodies import (
     hold,
     new_space,
     raw_stepper,
+    tick_stepper,
 )
 from anc_cli.sim.sensors import local_offsets, readings_of, sensor_points
 from anc_cli.sim.wall import (
@@ -77,6 +78,9 @@ class World:
         self._alpha = math.radians(cfg.alpha_deg)
         self._dt = cfg.control_dt / cfg.substeps
         self._step = raw_stepper(self.space)  # space.step, to the bit, without pymunk's wrapper
+        # and a tick's steps and pushes in one C call (None without the C kernel, or set to
+        # None to take the Python loop: the same calls, the same bits)
+        self._steps = tick_stepper(self.space, self.foot)
         self._sensor_offsets = local_offsets(cfg, self.robot.facing)
         # every chain segment and the ball, read in one batch call once a tick (_all_poses)
         self._reader = PoseReader(self.space, [*self.robot.segments, *self.wall.segments,
@@ -108,11 +112,14 @@ class World:
         if base_vx != self._base_vx:
             foot.base.velocity = (base_vx, 0.0)
             self._base_vx = base_vx
-        step, dt, push = self._step, self._dt, foot.push_damped
         force, damping = -self.cfg.foot_force, self.cfg.foot_damping  # foot_force's terms
-        for _ in range(self.cfg.substeps):
-            push(force, damping, base_vx)  # foot_force(foot.velocity_x(), base_vx, cfg)
-            step(dt)
+        if self._steps is not None:
+            self._steps(self.cfg.substeps, self._dt, force, damping, base_vx)
+        else:
+            step, dt, push = self._step, self._dt, foot.push_damped
+            for _ in range(self.cfg.substeps):
+                push(force, damping, base_vx)  # foot_force(foot.velocity_x(), base_vx, cfg)
+                step(dt)
         self.tick += 1
         if self.released and self.outcome is None:
             self.outcome = game.outcome(*self._judged_heights(), self.cfg)
