@@ -24,7 +24,7 @@ from anc_cli.cli.app import (
     warn,
     writable,
 )
-from anc_cli.cli.render import evolve_progress
+from anc_cli.cli.render import evolve_progress, render_verdict
 from anc_cli.config import ControllerConfig
 from anc_cli.evolve.climber import GROWTH_CAP
 from anc_cli.evolve.config import EvolveConfig
@@ -217,6 +217,8 @@ def evolve(
         summary = evolve_experiment(request, progress)
     warn(summary.get("warnings", []))
     report_result(dict(summary, out=str(out)), as_json, quiet)
+    if not as_json and (not quiet or summary.get("below_bar")):
+        render_verdict(out, summary)  # the last line: what its robot wins of its partners
 
 
 evolve.__doc__ += f"""

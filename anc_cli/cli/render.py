@@ -58,6 +58,14 @@ def render_summary(summary: dict[str, Any]) -> None:
     stdout.print(_key_values("result", _flat(summary)))
 
 
+def render_verdict(out: Path, summary: dict[str, Any]) -> None:
+    """An evolution's last line: how many of its training partners its robot wins, in red
+    when that is below the bar (``summary["training"]``, :mod:`anc_cli.stages.verdict`)."""
+    if "training" in summary:
+        colour = "red" if summary.get("below_bar") else "green"
+        stdout.print(f"{out}: [{colour}]{summary['training']}[/]", highlight=False)
+
+
 def render_partners(summary: dict[str, Any]) -> None:
     """A robot against a set of traces: one row per trace, then the wins and win rates. The
     traces of one folder go by their file names, the folder in the title (a long path folded
@@ -111,6 +119,8 @@ def render_report(summary: dict[str, Any]) -> None:
     stdout.print(verdicts)
     stdout.print(f"report: {summary['out']}/index.html and report.md, "
                  f"{len(summary['figures'])} figures")
+    for line in summary.get("below_bar", []):  # last: make all's output ends with them
+        stdout.print(f"[red]{line}[/]", highlight=False)
 
 
 def render_sweep_report(summary: dict[str, Any]) -> None:

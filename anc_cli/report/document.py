@@ -15,6 +15,7 @@ from anc_cli.report.collect import Collection, collect
 from anc_cli.report.figures import FIGURES, draw_all
 from anc_cli.report.findings import Finding, experiment_rows, findings
 from anc_cli.report.table import COLUMNS, cell, md, verdict
+from anc_cli.stages.verdict import below_bar, training_line
 
 
 @dataclass
@@ -28,12 +29,13 @@ class Report:
     generalisation: list[dict[str, Any]]
     figures: dict[str, str]  # key -> PNG name in ``out``
     animations: dict[str, str]  # trace stem -> GIF name in ``out``
+    below_bar: list[str]  # "<run>: won 0 of 12 training partners: below the bar", each run
 
     def summary(self) -> dict[str, Any]:
         return {"folder": str(self.folder), "out": str(self.out),
                 "experiments": self.experiments,
                 "findings": [asdict(f) for f in self.findings],
-                "generalisation": self.generalisation,
+                "generalisation": self.generalisation, "below_bar": self.below_bar,
                 "figures": self.figures, "animations": self.animations,
                 "files": ["report.md", "index.html", *self.figures.values(),
                           *self.animations.values()]}
@@ -47,10 +49,23 @@ def build_report(folder: os.PathLike | str, out: os.PathLike | str) -> Report:
     with one_writer(out, folder=True):
         report = Report(Path(folder), out, experiment_rows(found), findings(found),
                         generalisation.rows(found), draw_all(found, out),
-                        copy_animations(found, out))
+                        copy_animations(found, out), runs_below_bar(found))
         write_text(out / "report.md", markdown(report, found))
         write_text(out / "index.html", page(report, found))
     return report
+
+
+def runs_below_bar(found: Collection) -> list[str]:
+    """Each evolution run whose best robot wins less than the bar of its training partners
+    (:mod:`anc_cli.stages.verdict`), as ``<file>: won 0 of 12 training partners: below the
+    bar``: the runs' own summaries (a run of before they said so, by its partner wins)."""
+    runs = sorted([*found.evolutions.values(), *found.pool_runs], key=lambda a: str(a.path))
+    lines = []
+    for run in runs:
+        wins, partners = run.summary.get("partner_wins"), run.summary.get("partners")
+        if wins is not None and partners is not None and below_bar(int(wins), int(partners)):
+            lines.append(f"{run.path.name}: {training_line(int(wins), int(partners))}")
+    return lines
 
 
 def copy_animations(found: Collection, out: Path) -> dict[str, str]:
@@ -74,7 +89,11 @@ def markdown(report: Report, found: Collection) -> str:
     """The report as Markdown (figures as relative image links)."""
     lines = ["# anc report", "", f"Artefacts from `{report.folder}`: {len(found.nets)} nets, "
              f"{len(found.evolutions)} evolution runs, "
-             f"{sum(len(v) for v in found.replays.values())} replays.", "", "## Experiments", ""]
+             f"{sum(len(v) for v in found.replays.values())} replays.", ""]
+    if report.below_bar:
+        lines += ["## Runs below the bar", "", *[f"- **{md(line)}**" for line in report.below_bar],
+                  ""]
+    lines += ["## Experiments", ""]
     columns = _columns(report.experiments)
     lines += ["| " + " | ".join(md(COLUMNS[c]) for c in columns) + " |",
               "|" + "---|" * len(columns)]
@@ -116,18 +135,27 @@ body {{ font-family: sans-serif; max-width: 1250px; margin: 2em auto; color: #22
 table {{ border-collapse: collapse; margin: 1em 0; }}
 td, th {{ border: 1px solid #ccc; padding: 4px 8px; text-align: left; font-size: 14px; }}
 tr.reproduced td:last-child {{ color: #070; }} tr.not-reproduced td:last-child {{ color: #a00; }}
+ul.below-bar {{ color: #a00; font-weight: bold; }}
 figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }} figcaption {{ color: #555; }}
 </style></head><body>
 <h1>anc report</h1>
 <p>Artefacts from <code>{e(str(report.folder))}</code>: {len(found.nets)} nets,
 {len(found.evolutions)} evolution runs, {sum(len(v) for v in found.replays.values())} replays.</p>
-<h2>Experiments</h2><table><tr>{head}</tr>{body}</table>
+{_below_bar_html(report.below_bar)}<h2>Experiments</h2><table><tr>{head}</tr>{body}</table>
 <h2>The paper's findings</h2>
 <table><tr><th>finding</th><th>measured here</th><th>verdict</th></tr>{finding_rows}</table>
 {_generalisation_html(report.generalisation)}
 <h2>Figures</h2>{figures}
 </body></html>
 """
+
+
+def _below_bar_html(lines: list[str]) -> str:
+    """The runs below the bar, in red, before everything else (nothing when there are none)."""
+    if not lines:
+        return ""
+    items = "".join(f"<li>{html.escape(line)}</li>" for line in lines)
+    return f"<h2>Runs below the bar</h2><ul class='below-bar'>{items}</ul>\n"
 
 
 def _generalisation_html(table: list[dict[str, Any]]) -> str:

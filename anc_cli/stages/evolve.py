@@ -30,6 +30,7 @@ from anc_cli.evolve.race import most_score
 from anc_cli.evolve.stop import StopRule
 from anc_cli.seeding import run_stream
 from anc_cli.sim.game import WON
+from anc_cli.stages.verdict import below_bar, training_line
 from anc_cli.store.evolution import EvolutionRecord, read_evolution, write_evolution
 from anc_cli.store.format import ArtefactError, InputRef, input_ref
 from anc_cli.store.trace import read_trace
@@ -292,10 +293,13 @@ def _climb_summary(state: ClimbState, best_at: int) -> dict[str, Any]:
 
 
 def _partner_summary(games: list[tuple[str, float]]) -> dict[str, Any]:
-    """The best's games against each partner (outcome, score): how many it won, and each
-    one's outcome."""
-    return {"partners": len(games), "partner_wins": sum(o == WON for o, _ in games),
-            "partner_outcomes": [o for o, _ in games]}
+    """The best's games against each partner (outcome, score): how many it won, each one's
+    outcome, and whether that is below the bar (:mod:`anc_cli.stages.verdict`), in words."""
+    wins = sum(o == WON for o, _ in games)
+    return {"partners": len(games), "partner_wins": wins,
+            "partner_outcomes": [o for o, _ in games],
+            "below_bar": below_bar(wins, len(games)),
+            "training": training_line(wins, len(games))}
 
 
 def _first_win(state: ClimbState) -> int | None:
