@@ -28,10 +28,21 @@ def prose_lines(path: Path) -> list[str]:
 
 def test_the_readme_is_short_and_says_the_two_commands():
     text = (ROOT / "README.md").read_text(encoding="utf-8")
-    assert len(text.splitlines()) <= 250
+    assert len(text.splitlines()) <= 150
     assert "make all" in text and "make test" in text
     for link in re.findall(r"\]\(((?!https?:)[^)#]+)\)", text):
         assert (ROOT / link).exists(), link
+
+
+def test_the_citation_file_names_this_release_and_the_chapter():
+    """CITATION.cff (GitHub's "Cite this repository") cites this version of anc and, as its
+    reference, the chapter it reruns."""
+    from anc_cli import __version__
+
+    text = (ROOT / "CITATION.cff").read_text(encoding="utf-8")
+    assert re.search(r"^cff-version: 1\.2\.0$", text, flags=re.MULTILINE)
+    assert re.search(rf"^version: {re.escape(__version__)}$", text, flags=re.MULTILINE)
+    assert "doi: 10.5772/intechopen.71958" in text and "family-names: Chang" in text
 
 
 @pytest.mark.parametrize("path", PROSE, ids=lambda p: p.name)
