@@ -16,8 +16,10 @@ nets loaded, its checkpoints written). Prints
     evaluations/s/core (live job, 4 games): Z
     evaluations/s/core (2 jobs at once on 2 workers, 4 games each): Z2 (2 workers/1: Y)
 
-an evaluation being one mutant's games (all N, fewer where a mutant's race is lost), and the
-seconds a job takes growing with the games it learns from. Without ``--start`` (or with
+an evaluation being one mutant's games (all N, fewer where a mutant's race is lost: the
+games played are counted too), and the seconds a job takes growing with the games it learns
+from. The two jobs at once are the 4-game job twice (the same seed: the same work), so the
+ratio is the second core's alone. Without ``--start`` (or with
 ``--quick``) the parent is a one-mutant run of the live preset on the golden nets, made first.
 """
 
@@ -58,13 +60,16 @@ def job(parent: Path, games: int, evaluations: int, out: Path, seed: int = 1) ->
                     out=out, seed=seed, generation=1, evaluations=evaluations)
 
 
-def run_at_once(cluster: JobCluster, jobs: list[LearnJob]) -> tuple[float, int]:
-    """Seconds from submitting ``jobs`` (all at once) to the last result, and the mutants
-    they evaluated."""
+def run_at_once(cluster: JobCluster, jobs: list[LearnJob]) -> tuple[float, int, int]:
+    """Seconds from submitting ``jobs`` (all at once) to the last result, the mutants they
+    evaluated and the games those played (less the games their races cut short)."""
     start = time.perf_counter()
     futures = [cluster.submit(run_job, each, key=f"bench-{each.out.name}") for each in jobs]
     results = [future.result() for future in futures]
-    return time.perf_counter() - start, sum(r["evaluations"] for r in results)
+    mutants = sum(r["evaluations"] for r in results)
+    games = sum(r["evaluations"] * len(each.games) - r.get("games_raced_out", 0)
+                for r, each in zip(results, jobs, strict=True))
+    return time.perf_counter() - start, mutants, games
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -74,9 +79,9 @@ def main(argv: list[str] | None = None) -> None:
                              "where make all made it, else a golden-net run)")
     parser.add_argument("--evaluations", type=int, default=80,
                         help="mutants a job (the live preset's budget)")
-    parser.add_argument("--quick", action="store_true", help="2 mutants a job (the tests)")
+    parser.add_argument("--quick", action="store_true", help="1 mutant a job (the tests)")
     args = parser.parse_args(argv)
-    evaluations = 2 if args.quick else args.evaluations
+    evaluations = 1 if args.quick else args.evaluations
     with tempfile.TemporaryDirectory(prefix="anc-bench-job-") as tmp:
         folder = Path(tmp)
         start = args.start or (START if START.is_file() and not args.quick else None)
@@ -85,18 +90,18 @@ def main(argv: list[str] | None = None) -> None:
         with JobCluster(workers=1) as one:
             run_at_once(one, [job(parent, 1, 1, folder / "warm.h5")])  # the worker warm
             for games in (1, 4, 8):
-                seconds, mutants = run_at_once(one, [job(parent, games, evaluations,
-                                                            folder / f"one-{games}.h5")])
+                seconds, mutants, played = run_at_once(one, [job(parent, games, evaluations,
+                                                                    folder / f"one-{games}.h5")])
                 rates[games] = mutants / seconds
                 print(f"learning job, {games} games: {seconds:.1f} s for {mutants} mutants "
-                      f"({mutants / seconds:.2f} mutants/s, {games * mutants / seconds:.1f} "
-                      f"games/s)", flush=True)
+                      f"({mutants / seconds:.2f} mutants/s; {played} games played, "
+                      f"{played / seconds:.1f} a second)", flush=True)
         print(f"evaluations/s/core (live job, 4 games): {rates[4]:.2f}", flush=True)
         with JobCluster(workers=2) as two:
-            run_at_once(two, [job(parent, 1, 1, folder / f"warm-{k}.h5", seed=k)
-                              for k in (1, 2)])
-            seconds, mutants = run_at_once(two, [job(parent, 4, evaluations,
-                                                        folder / f"two-{k}.h5", seed=k)
+            run_at_once(two, [job(parent, 1, 1, folder / f"warm-{k}.h5") for k in (1, 2)])
+            # the 4-game job of before, twice at once (two people's jobs, the same work)
+            seconds, mutants, _ = run_at_once(two, [job(parent, 4, evaluations,
+                                                        folder / f"two-{k}.h5")
                                                     for k in (1, 2)])
         per_core = mutants / seconds / 2
         print(f"evaluations/s/core (2 jobs at once on 2 workers, 4 games each): "

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import fcntl
+import json
 import os
 from pathlib import Path
 
@@ -55,15 +58,48 @@ def runner() -> CliRunner:
     return CliRunner()
 
 
+@dataclasses.dataclass(frozen=True)
+class Ran:
+    """What a CLI run gave (the parts the tests read of typer's Result)."""
+
+    exit_code: int
+    output: str
+    stdout: str
+
+
+@contextlib.contextmanager
+def locked(path: Path):
+    """Hold an exclusive lock on ``path`` (made if missing) while the block runs."""
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
 @pytest.fixture(scope="session")
-def pretrained(tmp_path_factory) -> tuple[Path, object]:
-    """``anc pretrain all --seed 0 --json`` run once per session: (folder, CLI result)."""
+def pretrained(tmp_path_factory, worker_id) -> tuple[Path, Ran]:
+    """``anc pretrain all --seed 0 --json`` run once per test run: (folder, CLI result).
+    Under xdist the first worker to ask makes it in the run's shared temporary folder and the
+    others wait for it and read it (each worker's session would train the four nets again)."""
     from anc_cli.cli import app
 
-    out = tmp_path_factory.mktemp("pretrained")
-    result = CliRunner().invoke(app, ["pretrain", "all", "--seed", "0", "--out-dir", str(out),
-                                      "--json", "--quiet"])
-    return out, result
+    def pretrain(out: Path) -> Ran:
+        result = CliRunner().invoke(app, ["pretrain", "all", "--seed", "0", "--out-dir",
+                                          str(out), "--json", "--quiet"])
+        return Ran(result.exit_code, result.output, result.stdout)
+
+    if worker_id == "master":  # not under xdist
+        out = tmp_path_factory.mktemp("pretrained")
+        return out, pretrain(out)
+    shared = tmp_path_factory.getbasetemp().parent  # this run's, above every worker's own
+    out, record = shared / "pretrained", shared / "pretrained.json"
+    with locked(shared / "pretrained.lock"):
+        if not record.is_file():
+            out.mkdir()
+            record.write_text(json.dumps(dataclasses.asdict(pretrain(out))))
+    return out, Ran(**json.loads(record.read_text()))
 
 
 @pytest.fixture(scope="session")

@@ -475,3 +475,29 @@ def test_the_ticker_moves_on_after_a_stall_instead_of_a_burst():
     assert ticker.stalls == 1 and ticker.wait(1.0) == pytest.approx(0.02)
     ticker.rebase(5.0)  # (a pause)
     assert ticker.wait(5.0) == 0.0 and ticker.wait(4.99) == pytest.approx(0.01)
+
+
+def test_a_reloaded_page_waits_for_its_old_page_to_let_go(tmp_path, monkeypatch):
+    """A reload connects while the old page's connection may still be closing: the new page
+    waits for the participant's lock (runtime.RELOAD_GRACE_S) and has it once the old page lets
+    go; beside a page that plays on, the wait ends with none (the second tab is refused)."""
+    monkeypatch.setattr(runtime, "RELOAD_GRACE_S", 1.0)
+    participant = runtime.new_participant()
+
+    async def reload(let_go_after_s: float | None) -> tuple[bool, float]:
+        old = runtime.take_participant(tmp_path, participant)
+        loop = asyncio.get_running_loop()
+        if let_go_after_s is not None:
+            loop.call_later(let_go_after_s, old.release)
+        start = loop.time()
+        held = await runtime.wait_for_participant(tmp_path, participant)
+        waited = loop.time() - start
+        for lock in (held, old):
+            if lock is not None:
+                lock.release()
+        return held is not None, waited
+
+    taken, waited = asyncio.run(reload(0.3))
+    assert taken and 0.3 <= waited < 1.0
+    taken, waited = asyncio.run(reload(None))
+    assert not taken and waited >= 1.0

@@ -105,7 +105,7 @@ def make_app(settings: ServeSettings) -> Starlette:
         try:
             participant = runtime.participant_of(websocket.cookies.get(PARTICIPANT_COOKIE),
                                                  settings.secret) or runtime.new_participant()
-            held = runtime.take_participant(settings.runtime_dir, participant)
+            held = await runtime.wait_for_participant(settings.runtime_dir, participant)
             if held is None:
                 await _refuse(websocket, "refused", "This participant is playing in another "
                               "tab or window: play on there, or close it and reload here.")

@@ -6,7 +6,8 @@ participant is, which participants are playing now, and how many games are under
   reconnect is the same participant, and a study's participant resumes at their next game. The
   secret is made once in the out folder (mode 0600): a restarted server knows its participants.
 - **One page a participant.** While a page plays, its participant holds a lock; a second tab
-  of the same participant is refused.
+  of the same participant is refused (after a short wait: a reloaded page's old connection
+  may still be closing).
 - **Games at once.** ``--max-games`` slots; a page holds one while connected, a page beyond
   them is told the server is full.
 
@@ -17,6 +18,7 @@ it dies.
 
 from __future__ import annotations
 
+import asyncio
 import fcntl
 import hashlib
 import hmac
@@ -108,3 +110,20 @@ def take_participant(runtime_dir: Path, participant: str) -> Held | None:
     if PARTICIPANT.fullmatch(participant) is None:
         raise ValueError(f"not a participant id: {participant!r}")
     return _try_lock(runtime_dir / f"participant-{participant}.lock")
+
+
+RELOAD_GRACE_S = 3.0  # how long a page waits for its participant's other page to let go
+
+
+async def wait_for_participant(runtime_dir: Path, participant: str) -> Held | None:
+    """The participant's lock, waited for up to :data:`RELOAD_GRACE_S`: a reloaded page
+    connects while its old page's connection may still be closing (on a busy machine the
+    server learns of that close a moment later), and is the same participant once it has;
+    a second tab, whose first page plays on, is refused after the wait."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + RELOAD_GRACE_S
+    while (held := take_participant(runtime_dir, participant)) is None:
+        if loop.time() >= deadline:
+            return None
+        await asyncio.sleep(0.05)
+    return held
