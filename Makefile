@@ -206,7 +206,7 @@ install: $(STAMP)
 # every locked file, hash-checked (a file that is not the locked one is refused), then the
 # package itself on top of them with nothing more (its build compiles the C kernels,
 # setup.py); pip check: the set is complete
-$(STAMP): pyproject.toml setup.py $(wildcard anc_cli/*.c anc_cli/*/*.c) constraints.txt
+$(STAMP): pyproject.toml setup.py $(wildcard anc_cli/*.c anc_cli/*.h anc_cli/*/*.c) constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --disable-pip-version-check --require-hashes --no-deps \
 		-r constraints.txt

@@ -7,20 +7,7 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
-
-static int doubles(PyObject *obj, Py_buffer *view, int writable, const char *what)
-{
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) < 0)
-        return -1;
-    if (view->ndim != 2 || view->itemsize != 8 || view->format == NULL ||
-        strcmp(view->format, "d") != 0) {
-        PyErr_Format(PyExc_ValueError, "%s: a C-contiguous 2-d float64 array", what);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
+#include "_doubles.h"
 
 /* matmul_into(a, b, out): out (m, n) = a (m, k) @ b (k, n), summed over k in order. */
 static PyObject *matmul_into(PyObject *self, PyObject *args)
@@ -29,13 +16,13 @@ static PyObject *matmul_into(PyObject *self, PyObject *args)
     if (!PyArg_ParseTuple(args, "OOO", &a_in, &b_in, &out_in))
         return NULL;
     Py_buffer a, b, out;
-    if (doubles(a_in, &a, 0, "a") < 0)
+    if (doubles(a_in, &a, 2, 0, "a") < 0)
         return NULL;
-    if (doubles(b_in, &b, 0, "b") < 0) {
+    if (doubles(b_in, &b, 2, 0, "b") < 0) {
         PyBuffer_Release(&a);
         return NULL;
     }
-    if (doubles(out_in, &out, 1, "out") < 0) {
+    if (doubles(out_in, &out, 2, 1, "out") < 0) {
         PyBuffer_Release(&a);
         PyBuffer_Release(&b);
         return NULL;

@@ -10,21 +10,8 @@
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include "../_doubles.h"
 #include <math.h>
-
-static int doubles(PyObject *obj, Py_buffer *view, int ndim, int writable, const char *what)
-{
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, view, flags) < 0)
-        return -1;
-    if (view->ndim != ndim || view->itemsize != 8 || view->format == NULL ||
-        strcmp(view->format, "d") != 0) {
-        PyErr_Format(PyExc_ValueError, "%s: a C-contiguous %d-d float64 array", what, ndim);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
 
 /* readings_into(poses, along, across, bx, by, radius, range, out): poses (n, 3), along (m,),
  * out (n * m,), sensor k of segment i at out[m * i + k]. */
