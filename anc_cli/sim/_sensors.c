@@ -13,38 +13,41 @@
 #include "../_doubles.h"
 #include <math.h>
 
-/* readings_into(poses, along, across, bx, by, radius, range, out): poses (n, 3), along (m,),
- * out (n * m,), sensor k of segment i at out[m * i + k]. */
+/* readings_into(poses, offsets, bx, by, radius, range, out): poses (n, 3), offsets (m, 2)
+ * (sensor k at across = offsets[k][0], the same for all, and along = offsets[k][1]), out
+ * (n * m,), sensor k of segment i at out[m * i + k]. */
 static PyObject *readings_into(PyObject *self, PyObject *args)
 {
-    PyObject *poses_in, *along_in, *out_in;
-    double across, bx, by, radius, range;
-    if (!PyArg_ParseTuple(args, "OOdddddO", &poses_in, &along_in, &across, &bx, &by, &radius,
-                          &range, &out_in))
+    PyObject *poses_in, *offsets_in, *out_in;
+    double bx, by, radius, range;
+    if (!PyArg_ParseTuple(args, "OOddddO", &poses_in, &offsets_in, &bx, &by, &radius, &range,
+                          &out_in))
         return NULL;
-    Py_buffer poses, along, out;
+    Py_buffer poses, offsets, out;
     if (doubles(poses_in, &poses, 2, 0, "poses") < 0)
         return NULL;
-    if (doubles(along_in, &along, 1, 0, "along") < 0) {
+    if (doubles(offsets_in, &offsets, 2, 0, "offsets") < 0) {
         PyBuffer_Release(&poses);
         return NULL;
     }
     if (doubles(out_in, &out, 1, 1, "out") < 0) {
         PyBuffer_Release(&poses);
-        PyBuffer_Release(&along);
+        PyBuffer_Release(&offsets);
         return NULL;
     }
-    Py_ssize_t n = poses.shape[0], m = along.shape[0];
-    if (poses.shape[1] != 3 || out.shape[0] != n * m) {
-        PyErr_SetString(PyExc_ValueError, "readings_into: poses (n, 3) and out (n * m,)");
+    Py_ssize_t n = poses.shape[0], m = offsets.shape[0];
+    if (poses.shape[1] != 3 || offsets.shape[1] != 2 || m < 1 || out.shape[0] != n * m) {
+        PyErr_SetString(PyExc_ValueError,
+                        "readings_into: poses (n, 3), offsets (m, 2) and out (n * m,)");
     } else {
-        const double *pose = poses.buf, *offset = along.buf;
+        const double *pose = poses.buf, *offset = offsets.buf, across = offset[0];
         double *reading = out.buf;
         for (Py_ssize_t i = 0; i < n; i++, pose += 3) {
             const double s = sin(pose[2]), c = cos(pose[2]), minus_s = -s;
             const double cx = c * across + pose[0], cy = s * across + pose[1];
             for (Py_ssize_t k = 0; k < m; k++) {
-                const double x = minus_s * offset[k] + cx, y = c * offset[k] + cy;
+                const double along = offset[2 * k + 1];
+                const double x = minus_s * along + cx, y = c * along + cy;
                 double r = hypot(x - bx, y - by);
                 r = r - radius;
                 r = r / range;
@@ -55,7 +58,7 @@ static PyObject *readings_into(PyObject *self, PyObject *args)
         }
     }
     PyBuffer_Release(&poses);
-    PyBuffer_Release(&along);
+    PyBuffer_Release(&offsets);
     PyBuffer_Release(&out);
     if (PyErr_Occurred())
         return NULL;
@@ -64,7 +67,7 @@ static PyObject *readings_into(PyObject *self, PyObject *args)
 
 static PyMethodDef methods[] = {
     {"readings_into", readings_into, METH_VARARGS,
-     "readings_into(poses, along, across, bx, by, radius, range, out): the touch readings "
+     "readings_into(poses, offsets, bx, by, radius, range, out): the touch readings "
      "(anc_cli.sim.sensors.readings_of, the same bits)."},
     {NULL, NULL, 0, NULL},
 };

@@ -61,9 +61,9 @@ def readings_of(poses: np.ndarray, offsets: np.ndarray, ball_xy: np.ndarray, bal
     operations in the same order: the same bits; numpy's twenty calls were a tenth of a tick),
     else :func:`readings_python`."""
     if _compiled_readings is not None and poses.flags.c_contiguous and poses.dtype == float:
-        out = np.empty(3 * len(poses))
-        _compiled_readings(poses, offsets[:, 1].copy(), float(offsets[0, 0]),
-                           float(ball_xy[0]), float(ball_xy[1]), ball_radius, sensor_range, out)
+        out = np.empty(len(offsets) * len(poses))
+        _compiled_readings(poses, offsets, float(ball_xy[0]), float(ball_xy[1]), ball_radius,
+                           sensor_range, out)
         return out
     return readings_python(poses, offsets, ball_xy, ball_radius, sensor_range)
 
